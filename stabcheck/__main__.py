@@ -1,0 +1,7 @@
+"""``python -m stabcheck``: see :mod:`stabcheck.cli`."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

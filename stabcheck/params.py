@@ -1,0 +1,291 @@
+"""Parameters of the string, the controller and the Lyapunov proof.
+
+Three frozen dataclasses hold every number the paper uses:
+
+* :class:`Plant` -- the string with its tip mass, model (1)-(3), and the
+  disturbance bound D of Assumption 1;
+* :class:`Gains` -- the design gains of the control law (12), (16), (18),
+  (23), (25), the saturation level uM of (4) and the output constraint B;
+* :class:`Auxiliary` -- the parameters zeta, beta, chi1..chi4 that only the
+  proof uses (Lyapunov weights (31) and Young weights (41)-(43)).
+
+Every value is stored as an exact :class:`fractions.Fraction`, so the exact
+checker never sees a rounding error; ``as_floats()`` gives the float view the
+numerical code uses.  Decimal inputs ("1.5", 0.12) are converted through their
+decimal representation, so ``0.12`` is stored as ``3/25``.
+
+Validation happens on construction: an out-of-range value raises
+:class:`ParameterError` naming the field and its allowed range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, fields
+from fractions import Fraction
+from pathlib import Path
+from typing import Any, Mapping
+
+Number = int | float | Fraction | str
+
+
+class ParameterError(ValueError):
+    """A parameter is missing, unknown, malformed or out of its allowed range."""
+
+
+def to_fraction(name: str, value: Any) -> Fraction:
+    """Convert ``value`` to an exact Fraction, or raise ParameterError naming ``name``.
+
+    Floats go through ``repr`` so that 0.12 becomes 3/25 (the decimal the user
+    typed), not the nearest binary double.  Strings accept "3", "0.12", "3/25",
+    "1e-3".  NaN, infinities and booleans are rejected.
+    """
+    if isinstance(value, bool):
+        raise ParameterError(f"{name}: expected a number, got a boolean {value!r}")
+    if isinstance(value, Fraction):
+        return value
+    if isinstance(value, int):
+        return Fraction(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ParameterError(f"{name}: must be a finite number, got {value!r}")
+        return Fraction(repr(value))
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            result = Fraction(text)
+        except (ValueError, ZeroDivisionError):
+            try:
+                number = float(text)
+            except ValueError:
+                raise ParameterError(f"{name}: {value!r} is not a number") from None
+            if not math.isfinite(number):
+                raise ParameterError(f"{name}: must be a finite number, got {value!r}") from None
+            result = Fraction(repr(number))
+        return result
+    raise ParameterError(f"{name}: expected a number, got {type(value).__name__} {value!r}")
+
+
+@dataclass(frozen=True)
+class _Range:
+    lower: Fraction
+    lower_open: bool
+
+    def contains(self, x: Fraction) -> bool:
+        return x > self.lower if self.lower_open else x >= self.lower
+
+    def describe(self) -> str:
+        return f"{'>' if self.lower_open else '>='} {self.lower}"
+
+
+POSITIVE = _Range(Fraction(0), True)
+NONNEGATIVE = _Range(Fraction(0), False)
+
+
+def _field(doc: str, allowed: _Range = POSITIVE) -> Any:
+    return dataclasses.field(metadata={"doc": doc, "range": allowed})
+
+
+class _Validated:
+    """Mixin: convert every field to Fraction and check its range."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):  # type: ignore[arg-type]
+            value = to_fraction(f.name, getattr(self, f.name))
+            allowed: _Range = f.metadata["range"]
+            if not allowed.contains(value):
+                raise ParameterError(
+                    f"{f.name} = {value} ({float(value):g}) is out of range: "
+                    f"{f.metadata['doc']} must be {allowed.describe()}"
+                )
+            object.__setattr__(self, f.name, value)
+
+    def as_floats(self) -> dict[str, float]:
+        """The parameters as a name -> float mapping (for numerical code)."""
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}  # type: ignore[arg-type]
+
+    def as_fractions(self) -> dict[str, Fraction]:
+        """The parameters as a name -> Fraction mapping."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # type: ignore[arg-type]
+
+    def to_dict(self) -> dict[str, dict[str, str | float]]:
+        """JSON-ready: each parameter as an exact rational string and a float."""
+        return {name: rational_entry(v) for name, v in self.as_fractions().items()}
+
+    def replace(self, **changes: Number) -> Any:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[type-var]
+
+
+def rational_entry(value: Fraction) -> dict[str, str | float]:
+    """``{"exact": "p/q", "float": x}`` for JSON output."""
+    return {"exact": f"{value.numerator}/{value.denominator}", "float": float(value)}
+
+
+@dataclass(frozen=True)
+class Plant(_Validated):
+    """The string with tip mass, model (1)-(3), and Assumption 1's bound D."""
+
+    s: Fraction = _field("string length s [m]")
+    c: Fraction = _field("viscous damping c [N s/m^2]", NONNEGATIVE)
+    m: Fraction = _field("mass per unit length m [kg/m]")
+    T: Fraction = _field("tension T [N]")
+    M: Fraction = _field("tip mass M [kg]")
+    D: Fraction = _field("disturbance bound D in |d(t)| <= D [N]", NONNEGATIVE)
+
+
+@dataclass(frozen=True)
+class Gains(_Validated):
+    """Design gains: kappa (18), k1 (12), k2, k3 (16), k4 (23), uM (4), B, omega_x (25)."""
+
+    kappa: Fraction = _field("auxiliary-system gain kappa in (18)")
+    k1: Fraction = _field("gain kappa1 in (12)")
+    k2: Fraction = _field("gain kappa2 in (16)")
+    k3: Fraction = _field("gain kappa3 in (16)")
+    k4: Fraction = _field("gain kappa4 in (23)")
+    uM: Fraction = _field("saturation level uM in (4)")
+    B: Fraction = _field("output constraint B in |p(s,t)| < B")
+    omega_x: Fraction = _field("Nussbaum adaptation gain omega_x in (25)")
+
+
+@dataclass(frozen=True)
+class Auxiliary(_Validated):
+    """Proof-only parameters: Lyapunov weights zeta, beta (31), Young weights chi1..chi4 (41)-(43)."""
+
+    zeta: Fraction = _field("Lyapunov weight zeta in (31)")
+    beta: Fraction = _field("Lyapunov weight beta in (31)")
+    chi1: Fraction = _field("Young weight chi1 in (41)")
+    chi2: Fraction = _field("Young weight chi2 in (41)")
+    chi3: Fraction = _field("Young weight chi3 in (42)")
+    chi4: Fraction = _field("Young weight chi4 in (43)")
+
+
+PLANT_FIELDS = tuple(f.name for f in fields(Plant))
+GAIN_FIELDS = tuple(f.name for f in fields(Gains))
+AUX_FIELDS = tuple(f.name for f in fields(Auxiliary))
+
+#: omega_x is not given in the paper; this default is documented and recorded.
+DEFAULT_OMEGA_X = Fraction(1)
+
+#: Section IV of the paper.  D = 0.1 from d(t) = 0.1 sin(2t); omega_x is not
+#: stated in the paper and defaults to 1.
+PAPER_PLANT = Plant(s=1, c="0.5", m="0.1", T=5, M=2, D="0.1")
+PAPER_GAINS = Gains(kappa=8, k1=3, k2=1, k3="6.5", k4="6.5", uM="0.25", B="0.12",
+                    omega_x=DEFAULT_OMEGA_X)
+
+PRESETS: dict[str, tuple[Plant, Gains]] = {"paper": (PAPER_PLANT, PAPER_GAINS)}
+
+
+@dataclass(frozen=True)
+class Design:
+    """A plant with its gains: everything the checker's verdict depends on."""
+
+    plant: Plant
+    gains: Gains
+    source: str = "paper"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"source": self.source, "plant": self.plant.to_dict(), "gains": self.gains.to_dict()}
+
+
+def parse_assignment(text: str) -> tuple[str, str]:
+    """Split ``NAME=VALUE`` (the ``--set`` syntax)."""
+    if "=" not in text:
+        raise ParameterError(f"--set expects NAME=VALUE, got {text!r}")
+    name, value = text.split("=", 1)
+    name = name.strip()
+    if not name or not value.strip():
+        raise ParameterError(f"--set expects NAME=VALUE, got {text!r}")
+    return name, value.strip()
+
+
+def _split_overrides(overrides: Mapping[str, Number], allow_aux: bool) -> tuple[dict, dict, dict]:
+    plant, gains, aux = {}, {}, {}
+    for name, value in overrides.items():
+        if name in PLANT_FIELDS:
+            plant[name] = value
+        elif name in GAIN_FIELDS:
+            gains[name] = value
+        elif allow_aux and name in AUX_FIELDS:
+            aux[name] = value
+        else:
+            known = PLANT_FIELDS + GAIN_FIELDS + (AUX_FIELDS if allow_aux else ())
+            raise ParameterError(f"unknown parameter {name!r}; known names: {', '.join(known)}")
+    return plant, gains, aux
+
+
+def load_toml(path: str | Path) -> tuple[Plant, Gains, Auxiliary | None]:
+    """Read a gains file.
+
+    Format (every table optional; missing values come from the paper preset)::
+
+        preset = "paper"          # optional base, default "paper"
+        [plant]
+        s = 1.0
+        [gains]
+        k1 = 1.5
+        [auxiliary]               # optional: a point to check instead of searching
+        zeta = 0.1
+        ...
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError(f"--gains: no such file {str(path)!r}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"--gains: {path.name} is not valid TOML: {exc}") from None
+    unknown = set(data) - {"preset", "plant", "gains", "auxiliary"}
+    if unknown:
+        raise ParameterError(f"{path.name}: unknown top-level keys {sorted(unknown)}; "
+                             "allowed: preset, plant, gains, auxiliary")
+    preset = data.get("preset", "paper")
+    if preset not in PRESETS:
+        raise ParameterError(f"{path.name}: unknown preset {preset!r}; known: {sorted(PRESETS)}")
+    base_plant, base_gains = PRESETS[preset]
+    for table, allowed in (("plant", PLANT_FIELDS), ("gains", GAIN_FIELDS), ("auxiliary", AUX_FIELDS)):
+        if table in data:
+            if not isinstance(data[table], dict):
+                raise ParameterError(f"{path.name}: [{table}] must be a table")
+            bad = set(data[table]) - set(allowed)
+            if bad:
+                raise ParameterError(f"{path.name}: unknown names in [{table}]: {sorted(bad)}; "
+                                     f"allowed: {', '.join(allowed)}")
+    plant = base_plant.replace(**data.get("plant", {}))
+    gains = base_gains.replace(**data.get("gains", {}))
+    aux = None
+    if "auxiliary" in data:
+        missing = [name for name in AUX_FIELDS if name not in data["auxiliary"]]
+        if missing:
+            raise ParameterError(f"{path.name}: [auxiliary] is missing {', '.join(missing)}; "
+                                 f"a point needs all of {', '.join(AUX_FIELDS)}")
+        aux = Auxiliary(**data["auxiliary"])
+    return plant, gains, aux
+
+
+def resolve_design(gains_spec: str, overrides: Mapping[str, Number] | None = None
+                   ) -> tuple[Design, dict[str, Fraction]]:
+    """``--gains paper|FILE.toml`` plus ``--set`` overrides -> (Design, auxiliary overrides).
+
+    Auxiliary overrides (``--set zeta=...``) are returned separately; they make
+    sense only when a full point is given.
+    """
+    overrides = dict(overrides or {})
+    aux_from_file: Auxiliary | None = None
+    if gains_spec in PRESETS:
+        plant, gains = PRESETS[gains_spec]
+    elif gains_spec.endswith(".toml") or Path(gains_spec).exists():
+        plant, gains, aux_from_file = load_toml(gains_spec)
+    else:
+        raise ParameterError(f"--gains: {gains_spec!r} is neither a preset ({', '.join(PRESETS)}) "
+                             "nor a .toml file")
+    p_over, g_over, a_over = _split_overrides(overrides, allow_aux=True)
+    plant = plant.replace(**p_over)
+    gains = gains.replace(**g_over)
+    aux_values: dict[str, Fraction] = {}
+    if aux_from_file is not None:
+        aux_values.update(aux_from_file.as_fractions())
+    aux_values.update({k: to_fraction(k, v) for k, v in a_over.items()})
+    return Design(plant, gains, source=gains_spec), aux_values
