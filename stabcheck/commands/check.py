@@ -1,0 +1,188 @@
+"""``python -m stabcheck [check] --gains paper``: the certified verdict for one design."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from fractions import Fraction
+from typing import Any
+
+from ..certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
+from ..conditions import CONDITIONS, condition_set
+from ..constants import LemmaConstants
+from ..params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
+from ..search import SolverError
+
+EXAMPLES = """\
+examples:
+  python -m stabcheck --gains paper                      the paper's gains, conditions as printed
+  python -m stabcheck --gains paper --mode corrected     conditions sound for every string length
+  python -m stabcheck --gains paper --mode sharpened     the audit's tighter, still valid, conditions
+  python -m stabcheck --gains paper --set k1=1.5         the paper's gains with kappa1 = 1.5
+  python -m stabcheck --gains paper --set k1=1.5 --objective decay-rate --json
+  python -m stabcheck --gains my.toml                    plant and gains from a TOML file
+  python -m stabcheck --gains paper --set k1=1.5 --set zeta=0.1 --set beta=0.05 \\
+      --set chi1=0.3 --set chi2=2 --set chi3=5 --set chi4=0.5    check one given point exactly
+
+exit status: 0 feasible, 1 infeasible, 2 bad input or solver failure
+"""
+
+
+def register(sub: Any, common_parser: Any) -> None:
+    parser = sub.add_parser(
+        "check", parents=[common_parser(with_mode=True)],
+        help="certified verdict on conditions (44)-(51) and Lemma 3 (default command)",
+        description="Search the auxiliary parameters zeta, beta, chi1..chi4 by convex programming "
+                    "and issue a certified verdict: a rational point checked exactly, or an exact "
+                    "infeasibility certificate with an irreducible infeasible subset.",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--objective", choices=OBJECTIVES, default="feasibility",
+                        help="what the search optimises: the minimum normalised slack (feasibility), "
+                             "the decay rate sigma of (54) (decay-rate), or the coefficient K of "
+                             "rho0 in (61) as t -> oo (bound); default: feasibility")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
+
+    design, aux_values = resolve_design(args.gains, overrides_from(args))
+    if aux_values:
+        missing = [n for n in AUX_FIELDS if n not in aux_values]
+        if missing:
+            raise ParameterError(f"checking a given point needs all of {', '.join(AUX_FIELDS)}; "
+                                 f"missing {', '.join(missing)}")
+        return _check_given_point(args, design, Auxiliary(**aux_values))
+    try:
+        result = certify(design, args.mode, args.objective)
+    except (SolverError, CertificationError) as exc:
+        print(f"stabcheck: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        print(render(result))
+    return EXIT_OK if result.feasible else EXIT_FAIL
+
+
+def _check_given_point(args: argparse.Namespace, design: Any, aux: Auxiliary) -> int:
+    from ..cli import EXIT_FAIL, EXIT_OK, print_json
+
+    cset = condition_set(args.mode)
+    pc = check_point(cset, design.plant, design.gains, aux)
+    consts = LemmaConstants.at(cset.values(design.plant, design.gains, aux)) if pc.ok else None
+    payload = {
+        "mode": args.mode, "verdict": "feasible" if pc.ok else "infeasible at this point",
+        "min_slack": float(pc.min_slack), "slacks": {n: float(s) for n, s in pc.slacks.items()},
+        "holds": pc.holds, "point": aux.to_dict(),
+        "constants": None if consts is None else consts.to_dict(),
+        "infeasible_subset": [], "note": "a given point: only this point was checked, no search",
+    }
+    if args.json:
+        print_json(payload)
+    else:
+        lines = [_header(design, args.mode), "", "given point: " + _point_line(aux), "",
+                 _slack_table(pc.slacks, pc.raw, pc.holds), ""]
+        lines.append("verdict: FEASIBLE at this point (exact rational check)" if pc.ok else
+                     "verdict: this point FAILS " + ", ".join(pc.failing())
+                     + " (no search was run; drop the --set zeta=... options to search)")
+        if consts is not None:
+            lines += ["", _constants_table(consts)]
+        print("\n".join(lines))
+    return EXIT_OK if pc.ok else EXIT_FAIL
+
+
+def _fmt(x: Any) -> str:
+    return f"{float(x):.6g}"
+
+
+def _point_line(aux: Auxiliary) -> str:
+    return "  ".join(f"{k}={_fmt(v)}" for k, v in aux.as_fractions().items())
+
+
+def _header(design: Any, mode: str) -> str:
+    cset = condition_set(mode)
+    plant = "  ".join(f"{k}={_fmt(v)}" for k, v in design.plant.as_fractions().items())
+    gains = "  ".join(f"{k}={_fmt(v)}" for k, v in design.gains.as_fractions().items())
+    lines = [f"plant  ({design.source}): {plant}", f"gains  ({design.source}): {gains}",
+             f"mode: {mode} -- {cset.summary}"]
+    lines += [f"  change: {c}" for c in cset.changes]
+    if mode == "paper" and float(design.plant.s) > math.pi ** 2 / 4:
+        lines.append(f"  WARNING: s = {_fmt(design.plant.s)} > pi^2/4: the printed integrated Lemma 2 "
+                     "(int p^2 <= s int p'^2) is false for this s, so the printed conditions do not "
+                     "imply the theorem; use --mode corrected")
+    return "\n".join(lines)
+
+
+def _slack_table(slacks: dict[str, Fraction], raw: dict[str, Fraction], holds: dict[str, bool]) -> str:
+    rows = [f"{'condition':<10} {'rel':<3} {'normalised slack':>17} {'raw value':>14}  status  formula"]
+    for c in CONDITIONS:
+        if c.name not in slacks:
+            continue
+        status = "ok" if holds[c.name] else "FAILS"
+        rows.append(f"{c.name:<10} {c.relation:<3} {float(slacks[c.name]):>17.9g} "
+                    f"{float(raw[c.name]):>14.6g}  {status:<6}  {c.formula}")
+    return "\n".join(rows)
+
+
+def _constants_table(consts: LemmaConstants) -> str:
+    d = consts.to_dict()
+    names = {"varpi": "varpi (33)", "phi1": "phi1 (35)", "phi2": "phi2 (35)", "sigma1": "sigma1 (36)",
+             "sigma2": "sigma2 (36)", "sigma3": "sigma3 (53)", "sigma": "sigma (54)",
+             "rho0": "rho0 (51)", "ultimate_coefficient": "K = 2s/(zeta sigma1 T sigma) (61)"}
+    return "constants at this point:\n" + "\n".join(f"  {names[k]:<36} {v:.9g}" for k, v in d.items())
+
+
+def render(result: CheckResult) -> str:
+    """The human-readable report of a :class:`CheckResult`."""
+    pc = result.point
+    lines = [_header(result.design, result.mode), f"objective: {result.objective}", ""]
+    lines.append(("best point" if result.feasible else "point of largest minimum slack")
+                 + " (rational): " + _point_line(pc.aux))
+    lines += ["", _slack_table(pc.slacks, pc.raw, pc.holds), ""]
+    lines.append("slacks are normalised: each condition divided by a positive constant of the plant and "
+                 "gains (see stabcheck.conditions); > 0 (>= 0 for >=) means satisfied.")
+    lines.append(f"largest achievable minimum slack (convex program, lifted exact reformulation): "
+                 f"{result.solver_min_slack:.9g}")
+    lines.append("")
+    red = result.reduction
+    if result.feasible:
+        lines.append(f"verdict: FEASIBLE in mode '{result.mode}'")
+        lines.append("certificate: the rational point above satisfies every condition in exact "
+                     "arithmetic (fractions.Fraction); minimum slack "
+                     f"{float(pc.min_slack):.9g}")
+        lines.append(f"cross-check: exact elimination agrees ({red.reason})")
+        if result.constants is not None:
+            lines += ["", _constants_table(result.constants)]
+        if result.objective != "feasibility" and result.objective_value is not None:
+            label = "decay rate sigma" if result.objective == "decay-rate" else "ultimate coefficient K"
+            o = result.outer_search or {}
+            lines.append(f"\noptimised {label} = {float(result.objective_value):.9g} (exact at the point; "
+                         f"varpi searched on a {o.get('grid_points')}-point grid, refined; "
+                         f"solver value {o.get('solver_value', float('nan')):.9g})")
+    else:
+        lines.append(f"verdict: INFEASIBLE in mode '{result.mode}' -- no zeta, beta, chi1..chi4 satisfy "
+                     "(44)-(51) and Lemma 3 with these plant parameters and gains")
+        lines.append("certificate (exact elimination of the auxiliary parameters, rational arithmetic):")
+        lines += [f"  {s}" for s in red.steps]
+        lines.append(f"  {red.reason}")
+        if result.iis is not None:
+            lines.append("")
+            lines.append("smallest infeasible subset: " + ", ".join(result.iis.names))
+            lines.append(f"  certificate: {result.iis.certificate.reason}")
+            for dropped, aux in result.iis.witnesses.items():
+                where = "no exact witness found" if aux is None else _point_line(aux)
+                lines.append(f"  without {dropped}: feasible, e.g. {where}")
+        if result.remedy is not None:
+            rm = result.remedy
+            lines.append("")
+            lines.append(f"what would make it feasible: conditions {', '.join(rm.binding)} bind; {rm.note}")
+            lines.append(f"  ({rm.gain} is the gain whose feasible range is nearest its current value "
+                         f"{float(rm.current):g})")
+        elif result.iis is not None:
+            lines.append("no single gain among k1, k2, k3 makes it feasible with the others fixed")
+        if result.mode == "paper":
+            lines.append("")
+            lines.append("note: the paper states that its gains satisfy (44)-(51); with these numbers they "
+                         "cannot, for any choice of the auxiliary parameters.")
+    return "\n".join(lines)

@@ -1,0 +1,353 @@
+"""Convex search for the auxiliary parameters zeta, beta, chi1..chi4 (cvxpy, solved by Clarabel).
+
+Why the reformulation is exact
+------------------------------
+As written, conditions (44)-(49) contain the products zeta chi1, zeta chi2,
+|beta T - 1| chi4, beta chi3 and the quotients zeta/chi1, zeta/chi2,
+1/chi4, beta/chi3, so they are not jointly convex.  The change of variables
+
+    g = zeta chi1,   h = zeta chi2,   q = |beta T - 1| chi4,   j = beta chi3
+
+is a bijection of the positive orthant onto itself (for a given zeta, beta > 0;
+when beta T = 1 exactly, q = 0 and chi4 is arbitrary), with inverse
+chi1 = g/zeta, chi2 = h/zeta, chi3 = j/beta, chi4 = q/|beta T - 1|.  In the new
+variables every condition is concave, with the quotients written as
+quad-over-lin terms, each a rotated second-order cone:
+
+    (45)  zeta T/2 - (T k1/2) zeta^2/h                       zeta k1 chi2... -> zeta^2/h
+    (46)  zeta T/2 - k1 T g/2 - q/2                          linear
+    (47)  k1 + zeta T k1^2/2 - T k1 h/2 - (k1 T/2) zeta^2/g - (beta T - 1)^2/(2 q)
+    (48)  beta T - c y C j                                   linear
+    (49)  c zeta - beta m - c y beta^2/j
+
+since k1 zeta T/(2 chi1) = (k1 T/2) zeta^2/g, |beta T - 1|/(2 chi4) =
+(beta T - 1)^2/(2q) and beta c y/chi3 = c y beta^2/j.  (44), (50), (51) and
+Lemma 3 (0 < omega beta < zeta) are linear.  The feasible set in the lifted
+variables is therefore exactly the image of the original feasible set: the
+program is the original problem, not a relaxation, and its optimal minimum
+slack is the supremum of the original minimum slack.
+
+The decay rate sigma = sigma3/(1 + varpi) and the ultimate-bound coefficient
+K = 2 s (1 + varpi)/(zeta T (1 - varpi) sigma3) are not concave in these
+variables, because varpi = omega beta/zeta is a ratio.  Fixing varpi (the one
+scalar searched outside the convex program) makes beta = (varpi/omega) zeta
+linear, sigma2 = 1 + varpi and sigma1 = 1 - varpi constant, and turns
+2 tau2/(zeta T) = 2 r (T - c y C chi3)/T and 2 tau3/(zeta m) =
+(2/m)(c - r m - r c y/chi3) (r = varpi/omega) into concave functions of chi3.
+Maximising sigma3 is then convex, and minimising K is maximising
+zeta sigma3, i.e. the concave geometric mean sqrt(zeta sigma3).  The outer
+search over varpi in (0, 1) is a one-dimensional grid refined by a bounded
+scalar search; it is global up to the grid's resolution, which is reported.
+
+Every problem is built once per condition set with ``cp.Parameter`` values for
+the plant and gains (DPP: ``problem.is_dpp()`` holds), so sweeps only re-solve.
+A solver status other than optimal or infeasible raises :class:`SolverError`;
+``optimal_inaccurate`` is not accepted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Any, Iterable
+
+import cvxpy as cp
+import numpy as np
+
+from .conditions import CONDITION_NAMES, ConditionSet
+from .params import Auxiliary, Gains, ParameterError, Plant
+
+SOLVER = cp.CLARABEL
+SOLVER_OPTIONS: dict[str, Any] = {}
+
+
+class SolverError(RuntimeError):
+    """The solver returned a status other than optimal / infeasible, or failed."""
+
+
+def _solve(problem: cp.Problem) -> str:
+    try:
+        problem.solve(solver=SOLVER, **SOLVER_OPTIONS)
+    except cp.error.SolverError as exc:
+        raise SolverError(f"Clarabel failed: {exc}") from None
+    status = problem.status
+    if status in (cp.OPTIMAL, cp.INFEASIBLE):
+        return status
+    raise SolverError(f"solver status {status!r} is neither 'optimal' nor 'infeasible'; "
+                      "the result is not used")
+
+
+def _pos(name: str) -> cp.Parameter:
+    return cp.Parameter(nonneg=True, name=name)
+
+
+@dataclass
+class _Coefficients:
+    """Derived nonnegative coefficients fed to the parameters of a problem."""
+
+    values: dict[str, float]
+
+    @classmethod
+    def of(cls, cset: ConditionSet, plant: Plant, gains: Gains) -> "_Coefficients":
+        p, g = plant.as_floats(), gains.as_floats()
+        C, y, omega = float(cset.poincare(plant)), float(cset.young42), float(cset.varpi_coefficient(plant))
+        zbar = 2 * g["k3"] / p["T"]
+        scale49 = (p["c"] if p["c"] > 0 else p["m"]) * zbar
+        return cls({
+            "T": p["T"], "k1": g["k1"], "k3": g["k3"], "k2": g["k2"], "k4": g["k4"], "M": p["M"],
+            "c": p["c"], "m": p["m"], "cyC": p["c"] * y * C, "cy": p["c"] * y, "omega": omega,
+            "zbar": zbar, "inv_zbar": 1 / zbar, "scale49": scale49,
+            "tau4_norm": (g["k2"] - 0.5) / g["k2"],
+            # ratios used by the normalised slacks
+            "T_2k3": p["T"] / (2 * g["k3"]), "Tk1_2k3": p["T"] * g["k1"] / (2 * g["k3"]),
+            "inv_2k3": 1 / (2 * g["k3"]), "Tk1_2": p["T"] * g["k1"] / 2,
+            "T_2": p["T"] / 2, "Tk1sq_2": p["T"] * g["k1"] ** 2 / 2,
+            "inv_2k1": 1 / (2 * g["k1"]), "cyC_Tzbar": p["c"] * y * C / (p["T"] * zbar),
+            "c_s49": p["c"] / scale49, "m_s49": p["m"] / scale49, "cy_s49": p["c"] * y / scale49,
+            "omega_zbar": omega / zbar,
+        })
+
+
+# --------------------------------------------------------------------------------------
+# (a) feasibility: max over the auxiliaries of the minimum normalised slack
+# --------------------------------------------------------------------------------------
+
+class FeasibilityProgram:
+    """max t s.t. every normalised slack in a subset >= t, in the lifted variables.
+
+    Built once per (condition set, subset); ``solve(plant, gains)`` only sets
+    parameters and re-solves.
+    """
+
+    def __init__(self, subset: Iterable[str] | None = None) -> None:
+        self.subset = tuple(CONDITION_NAMES if subset is None else subset)
+        names = ["T", "k1", "T_2k3", "Tk1_2k3", "inv_2k3", "Tk1_2", "T_2", "Tk1sq_2", "inv_2k1",
+                 "cyC_Tzbar", "c_s49", "m_s49", "cy_s49", "omega_zbar", "inv_zbar"]
+        self.par = {n: _pos(n) for n in names}
+        self.tau4_norm = cp.Parameter(name="tau4_norm")
+        P = self.par
+        self.zeta = cp.Variable(name="zeta")
+        self.beta = cp.Variable(name="beta")
+        self.g = cp.Variable(name="g")  # zeta chi1
+        self.h = cp.Variable(name="h")  # zeta chi2
+        self.q = cp.Variable(name="q", nonneg=True)  # |beta T - 1| chi4
+        self.j = cp.Variable(name="j")  # beta chi3
+        self.t = cp.Variable(name="t")
+        self.e = cp.Variable(name="beta_T_minus_1")  # beta T - 1, kept parameter-free for DPP
+        zeta, beta, g, h, q, j, t = self.zeta, self.beta, self.g, self.h, self.q, self.j, self.t
+        self.slack_exprs: dict[str, cp.Expression] = {
+            "(44)": 1 - P["T_2k3"] * zeta,
+            "(45)": P["T_2k3"] * zeta - P["Tk1_2k3"] * cp.quad_over_lin(zeta, h),
+            "(46)": P["T_2k3"] * zeta - P["Tk1_2k3"] * g - P["inv_2k3"] * q,
+            "(47)": (1 + P["Tk1_2"] * zeta - P["T_2"] * h - P["T_2"] * cp.quad_over_lin(zeta, g)
+                     - P["inv_2k1"] * cp.quad_over_lin(self.e, q)),
+            "(48)": P["inv_zbar"] * beta - P["cyC_Tzbar"] * j,
+            "(49)": P["c_s49"] * zeta - P["m_s49"] * beta - P["cy_s49"] * cp.quad_over_lin(beta, j),
+            "(50)": self.tau4_norm + 0 * t,
+            "(51)": 1 + 0 * t,
+        }
+        constraints = [self.e == P["T"] * beta - 1]
+        constraints += [self.slack_exprs[n] >= t for n in self.subset if n != "lemma3"]
+        if "lemma3" in self.subset:
+            constraints += [P["omega_zbar"] * beta >= t,
+                            P["inv_zbar"] * zeta - P["omega_zbar"] * beta >= t]
+        # Keep the program bounded when a subset leaves directions free; the bounds
+        # are far outside anything a slack of order one needs and are reported if active.
+        self.box = 1e3
+        constraints += [t <= 1, zeta <= self.box, beta <= self.box, g <= self.box, h <= self.box,
+                        q <= self.box, j <= self.box, zeta >= 0, beta >= 0, g >= 0, h >= 0, j >= 0]
+        self.problem = cp.Problem(cp.Maximize(t), constraints)
+
+    def is_dpp(self) -> bool:
+        return self.problem.is_dpp()
+
+    def set(self, cset: ConditionSet, plant: Plant, gains: Gains) -> None:
+        coeffs = _Coefficients.of(cset, plant, gains).values
+        for name, par in self.par.items():
+            par.value = coeffs[name]
+        self.tau4_norm.value = coeffs["tau4_norm"]
+
+    def solve(self, cset: ConditionSet, plant: Plant, gains: Gains) -> "FeasibilitySolution":
+        self.set(cset, plant, gains)
+        status = _solve(self.problem)
+        if status == cp.INFEASIBLE:  # cannot happen: t is free; kept as a guard
+            raise SolverError("feasibility program reported infeasible although t is unbounded below")
+        zeta, beta = float(self.zeta.value), float(self.beta.value)
+        a = abs(beta * plant.as_floats()["T"] - 1)
+        chi4 = float(self.q.value) / a if a > 1e-14 and self.q.value > 0 else 1.0
+        point = {
+            "zeta": zeta, "beta": beta,
+            "chi1": float(self.g.value) / zeta if zeta > 0 else np.nan,
+            "chi2": float(self.h.value) / zeta if zeta > 0 else np.nan,
+            "chi3": float(self.j.value) / beta if beta > 0 else np.nan,
+            "chi4": chi4,
+        }
+        return FeasibilitySolution(float(self.t.value), point, status)
+
+
+@dataclass(frozen=True)
+class FeasibilitySolution:
+    """The solver's optimum: min normalised slack t* and the point (floats, untrusted)."""
+
+    min_slack: float
+    point: dict[str, float]
+    status: str
+
+
+# --------------------------------------------------------------------------------------
+# (b), (c): decay rate and ultimate-bound coefficient, for a fixed varpi
+# --------------------------------------------------------------------------------------
+
+class RateProgram:
+    """For fixed varpi: maximise sigma3 ("decay-rate") or zeta sigma3 ("bound")."""
+
+    def __init__(self, objective: str) -> None:
+        if objective not in ("decay-rate", "bound"):
+            raise ValueError(f"objective must be 'decay-rate' or 'bound', got {objective!r}")
+        self.objective = objective
+        names = ["T", "k1", "k3", "T_2", "Tk1_2", "Tk1sq_2", "rT", "two_r", "two_r_cyC_T",
+                 "two_r_cy_m", "cap", "margin"]
+        self.par = {n: _pos(n) for n in names}
+        P = self.par
+        self.zeta = cp.Variable(name="zeta", nonneg=True)
+        self.g = cp.Variable(name="g", nonneg=True)
+        self.h = cp.Variable(name="h", nonneg=True)
+        self.q = cp.Variable(name="q", nonneg=True)
+        self.chi3 = cp.Variable(name="chi3", nonneg=True)
+        self.s3 = cp.Variable(name="sigma3")
+        zeta, g, h, q, chi3, s3 = self.zeta, self.g, self.h, self.q, self.chi3, self.s3
+        tau1 = (P["k1"] + P["Tk1sq_2"] * zeta - P["Tk1_2"] * h - P["Tk1_2"] * cp.quad_over_lin(zeta, g)
+                - 0.5 * cp.quad_over_lin(P["rT"] * zeta - 1, q))
+        self.r_minus = cp.Parameter(name="two_c_m_minus_2r")  # 2c/m - 2r (may be negative)
+        constraints = [
+            P["k3"] - P["T_2"] * zeta >= P["margin"],                         # (44)
+            P["T_2"] * zeta - P["Tk1_2"] * cp.quad_over_lin(zeta, h) >= P["margin"],  # (45)
+            P["T_2"] * zeta - P["Tk1_2"] * g - 0.5 * q >= P["margin"],        # (46)
+            s3 >= P["margin"],
+            2 * tau1 >= s3,                                                   # (47) / sigma3
+            P["cap"] >= s3,                                                   # 2 tau4/M, 2 k4/M
+            P["two_r"] - P["two_r_cyC_T"] * chi3 >= s3,                       # 2 tau2/(zeta T)
+            self.r_minus - P["two_r_cy_m"] * cp.inv_pos(chi3) >= s3,          # 2 tau3/(zeta m)
+            zeta <= 1e6, h <= 1e6, g <= 1e6, q <= 1e6, chi3 <= 1e6,
+        ]
+        if objective == "decay-rate":
+            goal = s3
+        else:
+            goal = cp.geo_mean(cp.hstack([zeta, s3]))
+        self.problem = cp.Problem(cp.Maximize(goal), constraints)
+
+    def is_dpp(self) -> bool:
+        return self.problem.is_dpp()
+
+    def solve(self, cset: ConditionSet, plant: Plant, gains: Gains, varpi: float,
+              margin: float = 0.0) -> tuple[float, dict[str, float]] | None:
+        """Optimal objective and point for this varpi, or None when no point has sigma3 > 0.
+
+        ``margin`` > 0 tightens (44)-(46) and sigma3 > 0 by that amount, so that
+        a rounded optimum still satisfies them in exact arithmetic.
+        """
+        p, gg = plant.as_floats(), gains.as_floats()
+        C, y, omega = float(cset.poincare(plant)), float(cset.young42), float(cset.varpi_coefficient(plant))
+        r = varpi / omega
+        values = {
+            "T": p["T"], "k1": gg["k1"], "k3": gg["k3"], "T_2": p["T"] / 2,
+            "Tk1_2": p["T"] * gg["k1"] / 2, "Tk1sq_2": p["T"] * gg["k1"] ** 2 / 2, "rT": r * p["T"],
+            "two_r": 2 * r, "two_r_cyC_T": 2 * r * p["c"] * y * C / p["T"],
+            "two_r_cy_m": 2 * r * p["c"] * y / p["m"],
+            "cap": max(0.0, min(2 * (gg["k2"] - 0.5) / p["M"], 2 * gg["k4"] / p["M"])),
+            "margin": margin,
+        }
+        for name, par in self.par.items():
+            par.value = values[name]
+        self.r_minus.value = 2 * p["c"] / p["m"] - 2 * r
+        if gg["k2"] <= 0.5:
+            return None
+        status = _solve(self.problem)
+        if status == cp.INFEASIBLE:
+            return None
+        s3 = float(self.s3.value)
+        if not s3 > 0:
+            return None
+        zeta = float(self.zeta.value)
+        point = {"zeta": zeta, "beta": r * zeta, "chi1": float(self.g.value) / zeta,
+                 "chi2": float(self.h.value) / zeta, "chi3": float(self.chi3.value)}
+        a = abs(r * zeta * p["T"] - 1)
+        point["chi4"] = float(self.q.value) / a if a > 1e-14 and self.q.value > 0 else 1.0
+        value = s3 / (1 + varpi) if self.objective == "decay-rate" else zeta * s3
+        return value, point
+
+
+# --------------------------------------------------------------------------------------
+# cached programs (one build per subset / objective)
+# --------------------------------------------------------------------------------------
+
+_FEAS: dict[tuple[str, ...], FeasibilityProgram] = {}
+_RATE: dict[str, RateProgram] = {}
+
+
+def feasibility_program(subset: Iterable[str] | None = None) -> FeasibilityProgram:
+    key = tuple(CONDITION_NAMES if subset is None else subset)
+    if key not in _FEAS:
+        _FEAS[key] = FeasibilityProgram(key)
+    return _FEAS[key]
+
+
+def rate_program(objective: str) -> RateProgram:
+    if objective not in _RATE:
+        _RATE[objective] = RateProgram(objective)
+    return _RATE[objective]
+
+
+@dataclass(frozen=True)
+class OuterSearch:
+    """Result of the one-dimensional search over varpi."""
+
+    varpi: float
+    value: float
+    point: dict[str, float]
+    grid_points: int
+    resolution: float
+
+
+def search_varpi(cset: ConditionSet, plant: Plant, gains: Gains, objective: str,
+                 grid: int = 48) -> OuterSearch | None:
+    """Maximise the objective over varpi in (0, 1): grid, then bounded refinement."""
+    from scipy.optimize import minimize_scalar
+
+    program = rate_program(objective)
+    # Grid dense near 0 and 1, where the optimum often sits.
+    u = np.linspace(0.0, 1.0, grid + 2)[1:-1]
+    grid_values = 0.5 - 0.5 * np.cos(np.pi * u)
+    results: list[tuple[float, float, dict[str, float]]] = []
+    for varpi in grid_values:
+        out = program.solve(cset, plant, gains, float(varpi))
+        if out is not None:
+            results.append((out[0], float(varpi), out[1]))
+    if not results:
+        return None
+    best_value, best_varpi, best_point = max(results, key=lambda r: r[0])
+    idx = int(np.argmin(np.abs(grid_values - best_varpi)))
+    lo = float(grid_values[idx - 1]) if idx > 0 else best_varpi / 2
+    hi = float(grid_values[idx + 1]) if idx + 1 < len(grid_values) else (1 + best_varpi) / 2
+
+    def negative(v: float) -> float:
+        out = program.solve(cset, plant, gains, v)
+        return -out[0] if out is not None else 0.0
+
+    refined = minimize_scalar(negative, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
+    if -refined.fun > best_value:
+        out = program.solve(cset, plant, gains, float(refined.x))
+        if out is not None:
+            best_value, best_varpi, best_point = out[0], float(refined.x), out[1]
+    return OuterSearch(best_varpi, best_value, best_point, grid, float(hi - lo))
+
+
+def rationalise(point: dict[str, float], max_denominator: int) -> Auxiliary | None:
+    """The float point as an Auxiliary of nearby rationals, or None if some value is not positive."""
+    try:
+        values = {k: Fraction(v).limit_denominator(max_denominator) for k, v in point.items()}
+        if any(v <= 0 for v in values.values()):
+            return None
+        return Auxiliary(**values)
+    except (ParameterError, ValueError, OverflowError):
+        return None
