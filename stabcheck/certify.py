@@ -22,7 +22,7 @@ from typing import Any, Iterable
 from .conditions import CONDITION_NAMES, CONDITIONS, ConditionSet, condition_set
 from .constants import LemmaConstants, sigma3_terms
 from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
-from .reduction import Reduction, decide
+from .reduction import Reduction, decide, witness
 from .search import feasibility_program, rate_program, rationalise, search_varpi
 
 OBJECTIVES = ("feasibility", "decay-rate", "bound")
@@ -340,6 +340,10 @@ def certify(design: Design, mode: str = "paper", objective: str = "feasibility",
         raise CertificationError(
             "an exactly verified point exists but the elimination says infeasible: "
             f"{check.aux} -- please report this")
+    if check is None and reduction.feasible:
+        constructed = witness(cset, plant, gains)
+        if constructed is not None:
+            check = check_point(cset, plant, gains, constructed)
     if check is None and reduction.feasible:
         raise CertificationError(
             f"the elimination says feasible (max 2 w tau1 = {float(reduction.best_G or 0):.3g}) but the "

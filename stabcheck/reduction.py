@@ -180,3 +180,38 @@ def k1_limit(cset: ConditionSet, plant: Plant) -> Fraction:
     C, y, omega = cset.poincare(plant), cset.young42, cset.varpi_coefficient(plant)
     R = min(1 / omega, plant.c / (plant.m + plant.c ** 2 * y * y * C / plant.T))
     return 2 * R
+
+
+def witness(cset: ConditionSet, plant: Plant, gains: Gains) -> "Auxiliary | None":
+    """A rational point built from the elimination, for the full condition set (None if infeasible).
+
+    With w the maximiser of G: zeta = w/T; beta T = 1 when R w > 1, else
+    R w (1 - delta); chi2 = k1; chi1 = chi4 = w/(k1 w + a) (the Cauchy-Schwarz
+    minimiser, rational); chi3 in the middle of the interval that (48) and (49)
+    allow.  delta shrinks until the exact check passes.  This is the fallback
+    when a solver's rounded point fails near a feasibility boundary.
+    """
+    from .certify import check_point  # local: certify imports this module
+    from .params import Auxiliary
+
+    red = decide(cset, plant, gains)
+    if not red.feasible or red.best_w is None:
+        return None
+    w, T, k1 = red.best_w, plant.T, gains.k1
+    C, y = cset.poincare(plant), cset.young42
+    for delta in (Fraction(1, 10 ** k) for k in (3, 6, 9, 12, 15)):
+        R = red.R
+        b = Fraction(1) if R is None or R * w > 1 else R * w * (1 - delta)
+        a = abs(b - 1)
+        zeta, beta = w / T, b / T
+        chi1 = w / (k1 * w + a) if a > 0 else (1 - delta) / k1
+        chi4 = chi1 if a > 0 else Fraction(1)
+        lo3 = beta * plant.c * y / (plant.c * zeta - beta * plant.m) if plant.c * zeta > beta * plant.m else None
+        hi3 = T / (plant.c * y * C) if plant.c > 0 else None
+        if lo3 is None:
+            continue
+        chi3 = (lo3 + hi3) / 2 if hi3 is not None else 2 * lo3
+        aux = Auxiliary(zeta=zeta, beta=beta, chi1=chi1, chi2=k1, chi3=chi3, chi4=chi4)
+        if check_point(cset, plant, gains, aux).ok:
+            return aux
+    return None
