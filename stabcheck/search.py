@@ -47,6 +47,7 @@ A solver status other than optimal or infeasible raises :class:`SolverError`;
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any, Iterable
@@ -65,15 +66,32 @@ class SolverError(RuntimeError):
     """The solver returned a status other than optimal / infeasible, or failed."""
 
 
+#: Settings tried in turn when Clarabel stops with an inaccurate status.  Only a
+#: final status of optimal or infeasible is accepted; the verdict never rests on it
+#: anyway (feasible points are re-checked exactly, infeasibility by elimination).
+RETRY_OPTIONS: tuple[dict[str, Any], ...] = (
+    {},
+    {"equilibrate_enable": False},
+    {"static_regularization_constant": 1e-7},
+    {"direct_solve_method": "qdldl", "iterative_refinement_reltol": 1e-12},
+)
+
+
 def _solve(problem: cp.Problem) -> str:
-    try:
-        problem.solve(solver=SOLVER, **SOLVER_OPTIONS)
-    except cp.error.SolverError as exc:
-        raise SolverError(f"Clarabel failed: {exc}") from None
-    status = problem.status
-    if status in (cp.OPTIMAL, cp.INFEASIBLE):
-        return status
-    raise SolverError(f"solver status {status!r} is neither 'optimal' nor 'infeasible'; "
+    statuses = []
+    for options in RETRY_OPTIONS:
+        try:
+            with warnings.catch_warnings():  # statuses are handled explicitly below
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver=SOLVER, **SOLVER_OPTIONS, **options)
+        except cp.error.SolverError as exc:
+            statuses.append(f"error ({exc})")
+            continue
+        if problem.status in (cp.OPTIMAL, cp.INFEASIBLE):
+            return problem.status
+        statuses.append(str(problem.status))
+    raise SolverError(f"solver status {statuses[-1]!r} is neither 'optimal' nor 'infeasible' "
+                      f"(tried {len(RETRY_OPTIONS)} settings: {', '.join(statuses)}); "
                       "the result is not used")
 
 
