@@ -1,0 +1,433 @@
+"""Run the closed loop (1)-(4), (12), (16), (18), (20)-(25), or the free string (u = 0).
+
+:func:`simulate` runs one initial condition, :func:`simulate_ensemble` many at
+once (compiled, parallel over trajectories).  What the paper leaves unstated is a
+parameter with a documented default, recorded in every result:
+
+* ``omega_x`` (25): ``gains.omega_x`` (the paper preset's documented default 1);
+* ``x0`` = x(0) = 0 (N(0) = 0: the Nussbaum gain starts from zero and adapts);
+* ``ub0`` = ub(0) = 0 (the actuator starts at rest, u(0) = 0);
+* ``t_end`` = 20 s;
+* ``pddot_estimate`` = ``"model"``: p_tt'(s,t) in (20) from the semi-discrete model
+  without d (see :mod:`sim.scheme`); ``"difference"``: causal difference of p_t'(s,t);
+* ``controller_uses_d`` = False: the model-based estimate of p_tt'(s,t) does not
+  know d (True lets it use the true d(t), which no real controller has).
+
+The paper's Section IV supplies the rest: p(z,0) = 0.1 z, p_t(z,0) = 0,
+d(t) = 0.1 sin(2t), dz = 0.05, dt = 1e-4.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from stabcheck.params import Gains, Plant
+
+from .control import ControllerConstants, saturation
+from .grid import Grid
+from .scheme import (DIFFERENCE, MODEL, N_SIGNALS, STATUS_BARRIER, STATUS_NONFINITE, STATUS_OK,
+                     advance, advance_many, check_stability, initial_previous_level,
+                     model_acceleration, scratch_size)
+from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
+
+__all__ = ["Disturbance", "DistributedLoad", "simulate", "simulate_ensemble", "Ensemble",
+           "SimulationError", "PADDOT_ESTIMATES", "DEFAULT_T_END", "DEFAULT_X0", "DEFAULT_UB0",
+           "paper_initial_deflection", "paper_disturbance"]
+
+DEFAULT_T_END = 20.0
+DEFAULT_X0 = 0.0
+DEFAULT_UB0 = 0.0
+DEFAULT_DT = 1e-4
+DEFAULT_DZ = 0.05
+DEFAULT_STORE_EVERY = 10
+PADDOT_ESTIMATES = {"model": MODEL, "difference": DIFFERENCE}
+#: steps per compiled call; the progress callback is called between chunks
+CHUNK = 20000
+
+Progress = Callable[[float], None]
+
+
+class SimulationError(ValueError):
+    """The run cannot start: an inconsistent initial condition, disturbance or option."""
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A tip disturbance d(t) of (3) with its bound D of Assumption 1 (|d(t)| <= D).
+
+    ``func`` maps a time (or an array of times) to d; the bound is checked on every
+    time level before the run starts.
+    """
+
+    func: Callable[[Any], Any]
+    bound: float
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.bound) and self.bound >= 0):
+            raise SimulationError(f"disturbance bound D = {self.bound!r} must be a finite number >= 0")
+
+    @classmethod
+    def none(cls) -> "Disturbance":
+        """d(t) = 0."""
+        return cls(lambda t: np.zeros_like(np.asarray(t, dtype=float)), 0.0, "0")
+
+    def sample(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """d on the time levels ``t``, checked against the bound."""
+        try:
+            values = np.asarray(self.func(t), dtype=np.float64)
+            if values.shape != t.shape:
+                values = np.broadcast_to(values, t.shape).astype(np.float64)
+        except (TypeError, ValueError):
+            values = np.array([float(self.func(float(tk))) for tk in t])
+        if not np.all(np.isfinite(values)):
+            bad = int(np.argmin(np.isfinite(values)))
+            raise SimulationError(f"disturbance d(t) is not finite at t = {t[bad]:g}")
+        worst = int(np.argmax(np.abs(values)))
+        if abs(values[worst]) > self.bound * (1 + 1e-12) + 1e-300:
+            raise SimulationError(f"disturbance |d({t[worst]:g})| = {abs(values[worst]):.6g} exceeds its "
+                                  f"stated bound D = {self.bound:g} (Assumption 1)")
+        return values
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"description": self.description or repr(self.func), "bound": self.bound}
+
+
+def paper_disturbance(bound: float = 0.1) -> Disturbance:
+    """Section IV: d(t) = 0.1 sin(2t), with the bound D (0.1 by default)."""
+    return Disturbance(lambda t: 0.1 * np.sin(2.0 * np.asarray(t, dtype=float)), bound,
+                       "0.1*sin(2*t)")
+
+
+def paper_initial_deflection(z: Any) -> Any:
+    """Section IV: p(z,0) = 0.1 z."""
+    return 0.1 * np.asarray(z, dtype=float)
+
+
+@dataclass(frozen=True)
+class DistributedLoad:
+    """A load f(z,t) = sum_k shapes[k](z) * signals[k](t) on the right of (1).
+
+    Not part of the paper's model; it exists for manufactured-solution tests.
+    """
+
+    shapes: tuple[Callable[[Any], Any], ...]
+    signals: tuple[Callable[[Any], Any], ...]
+
+    def arrays(self, grid: Grid, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        space = np.array([grid.sample(f, "load shape") for f in self.shapes], dtype=np.float64)
+        time = np.array([np.broadcast_to(np.asarray(g(t), dtype=float), t.shape) for g in self.signals])
+        return space.reshape(len(self.shapes), grid.n + 1), time.reshape(len(self.signals), t.size)
+
+
+@dataclass(frozen=True)
+class _Setup:
+    grid: Grid
+    n_steps: int
+    dt: float
+    t_end: float
+    plant_arr: NDArray[np.float64]
+    consts: ControllerConstants
+    pddot_mode: int
+    src_space: NDArray[np.float64]
+    src_time: NDArray[np.float64]
+    stability_limit: float
+    store_every: int
+    base_parameters: dict[str, Any] = field(default_factory=dict)
+
+
+def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t_end: float, dt: float,
+             dz: float, store_every: int, controller_uses_d: bool, pddot_estimate: str,
+             source: DistributedLoad | None) -> _Setup:
+    pf, gf = plant.as_floats(), gains.as_floats()
+    grid = Grid(pf["s"], dz)
+    if not (math.isfinite(dt) and dt > 0):
+        raise SimulationError(f"dt = {dt!r} must be a positive number")
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise SimulationError(f"t_end = {t_end!r} must be a positive number of seconds")
+    if int(store_every) != store_every or store_every < 1:
+        raise SimulationError(f"store_every = {store_every!r} must be a positive integer")
+    if pddot_estimate not in PADDOT_ESTIMATES:
+        raise SimulationError(f"pddot_estimate = {pddot_estimate!r}: choose one of "
+                              f"{', '.join(PADDOT_ESTIMATES)}")
+    limit = check_stability(grid, pf["m"], pf["T"], pf["M"], dt)
+    n_steps = int(round(t_end / dt))
+    if n_steps < 1:
+        raise SimulationError(f"t_end = {t_end:g} is shorter than one step dt = {dt:g}")
+    wx = gf["omega_x"] if omega_x is None else float(omega_x)
+    if not (math.isfinite(wx) and wx > 0):
+        raise SimulationError(f"omega_x = {omega_x!r} must be a positive number (25)")
+    consts = ControllerConstants(kappa=gf["kappa"], k1=gf["k1"], k2=gf["k2"], k3=gf["k3"], k4=gf["k4"],
+                                 uM=gf["uM"], B=gf["B"], omega_x=wx, T=pf["T"], M=pf["M"])
+    t_levels = np.arange(n_steps + 1) * dt
+    if source is None:
+        src_space = np.zeros((0, grid.n + 1))
+        src_time = np.zeros((0, n_steps + 1))
+    else:
+        src_space, src_time = source.arrays(grid, t_levels)
+    plant_arr = np.array([pf["m"], pf["c"], pf["T"], pf["M"], grid.dz, dt])
+    gains_dict = gains.to_dict()
+    gains_dict["omega_x"] = {"exact": None, "float": wx} if omega_x is not None else gains_dict["omega_x"]
+    base = {
+        "plant": plant.to_dict(),
+        "gains": gains_dict,
+        "omega_x": wx,
+        "t_end": n_steps * dt,
+        "dt": dt,
+        "dz": grid.dz,
+        "cells": grid.n,
+        "store_every": int(store_every),
+        "free": bool(free),
+        "controller_uses_d": bool(controller_uses_d),
+        "pddot_estimate": pddot_estimate,
+        "distributed_load": source is not None,
+        "scheme": "leapfrog (central in z and t, central damping), lumped tip mass with half cell; "
+                  "controller states by Adams-Bashforth 2; second order",
+        "stability_limit_dt": limit,
+    }
+    return _Setup(grid, n_steps, dt, n_steps * dt, plant_arr, consts, PADDOT_ESTIMATES[pddot_estimate],
+                  src_space, src_time, limit, int(store_every), base)
+
+
+def _initial_state(setup: _Setup, plant: Plant, *, free: bool, p0: Any, pdot0: Any, x0: float, ub0: float,
+                   d0: float, uses_d: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    grid = setup.grid
+    p = grid.sample(paper_initial_deflection if p0 is None else p0, "p0 = p(z,0)")
+    v = grid.sample((lambda z: np.zeros_like(z)) if pdot0 is None else pdot0, "pdot0 = p_t(z,0)")
+    scale = max(1.0, float(np.max(np.abs(p))))
+    if abs(p[0]) > 1e-12 * scale:
+        raise SimulationError(f"p(0,0) = {p[0]:g}: the initial deflection must vanish at the clamped "
+                              "end z = 0 (boundary condition (2))")
+    if abs(v[0]) > 1e-12 * max(1.0, float(np.max(np.abs(v)))):
+        raise SimulationError(f"p_t(0,0) = {v[0]:g}: the initial velocity must vanish at the clamped end "
+                              "z = 0 (boundary condition (2))")
+    p[0] = 0.0
+    v[0] = 0.0
+    B = setup.consts.B
+    if not free and not abs(p[-1]) < B:
+        raise SimulationError(f"|p(s,0)| = {abs(p[-1]):g} is not below B = {B:g}: the barrier function "
+                              "(10) and the control law (12), (16) are undefined outside |p(s,t)| < B")
+    for name, value in (("x0", x0), ("ub0", ub0)):
+        if not math.isfinite(value):
+            raise SimulationError(f"{name} = {value!r} must be finite")
+    m, c, T, M, dz, dt = setup.plant_arr
+    u0 = 0.0 if free else saturation(ub0, setup.consts.uM)
+    f0 = None
+    if setup.src_space.shape[0]:
+        f0 = setup.src_space.T @ setup.src_time[:, 0]
+    a0 = model_acceleration(p, v, u0 + d0, f0, m, c, T, M, dz)
+    p_prev = initial_previous_level(p, v, a0, dt)
+    ctrl = np.array([ub0, x0, 0.0, 0.0, 0.0, 0.0]) if not free else np.zeros(6)
+    return p_prev, p, ctrl
+
+
+def _stop(status: int, event_level: int, dt: float, t_end: float) -> tuple[str, float]:
+    if status == STATUS_BARRIER:
+        return STOP_BARRIER, event_level * dt
+    if status == STATUS_NONFINITE:
+        return STOP_NONFINITE, event_level * dt
+    return STOP_COMPLETED, t_end
+
+
+def _trajectory(setup: _Setup, params: dict[str, Any], p_out, v_out, sig_out, step_out, count: int,
+                status: int, event_level: int, tip_now: float) -> Trajectory:
+    from .scheme import SIGNALS
+
+    reason, stop_time = _stop(status, event_level, setup.dt, setup.t_end)
+    signals = {name: sig_out[:count, j].copy() for j, name in enumerate(SIGNALS)}
+    return Trajectory(t=step_out[:count] * setup.dt, z=setup.grid.z, p=p_out[:count].copy(),
+                      pdot=v_out[:count].copy(), signals=signals, parameters=params,
+                      stop_reason=reason, stop_time=float(stop_time), grid=setup.grid,
+                      stop_value=abs(float(tip_now)) if status == STATUS_BARRIER else float("nan"))
+
+
+def _describe_initial(p0: Any, pdot0: Any) -> dict[str, str]:
+    def desc(obj: Any, default: str) -> str:
+        if obj is None:
+            return default
+        if callable(obj):
+            return getattr(obj, "__name__", repr(obj))
+        return "array on the grid"
+    return {"p0": desc(p0, "0.1*z"), "pdot0": desc(pdot0, "0")}
+
+
+def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, pdot0: Any = None,
+             disturbance: Disturbance | None = None, omega_x: float | None = None,
+             x0: float = DEFAULT_X0, ub0: float = DEFAULT_UB0, t_end: float = DEFAULT_T_END,
+             dt: float = DEFAULT_DT, dz: float = DEFAULT_DZ, store_every: int = DEFAULT_STORE_EVERY,
+             controller_uses_d: bool = False, pddot_estimate: str = "model",
+             source: DistributedLoad | None = None, progress: Progress | None = None) -> Trajectory:
+    """Simulate the string (1)-(3) with input (4) under the control law, or free (u = 0).
+
+    Parameters
+    ----------
+    plant, gains
+        :class:`stabcheck.params.Plant` and :class:`stabcheck.params.Gains` (e.g. the ``paper``
+        preset of Section IV).
+    free
+        u = 0 (the paper's Figures 2 and 4) instead of the control law.
+    p0, pdot0
+        p(z,0) and p_t(z,0): callables of z or arrays on the grid; default 0.1 z and 0.
+        p(0,0) must be 0 (2); with control, |p(s,0)| < B is required.
+    disturbance
+        :class:`Disturbance`; default d(t) = 0.1 sin(2t) with bound ``plant.D``.
+        Use ``Disturbance.none()`` for d = 0.
+    omega_x, x0, ub0
+        Nussbaum gain omega_x (25) (default ``gains.omega_x``), x(0) (default 0) and ub(0)
+        (default 0): not given in the paper.
+    t_end, dt, dz
+        horizon [s] (default 20), time step (1e-4) and grid spacing (0.05, must divide s).
+        dt must be below the stability limit, else :class:`sim.scheme.StabilityError`.
+    store_every
+        store every k-th time level (default 10); the last level reached is always stored.
+    controller_uses_d
+        whether the model-based p_tt'(s,t) estimate may use the true d(t) (default False).
+    pddot_estimate
+        ``"model"`` (default) or ``"difference"``: how the controller obtains p_tt'(s,t) for (20).
+    source
+        optional distributed load f(z,t) (:class:`DistributedLoad`), for manufactured solutions.
+    progress
+        called with the completed fraction (0..1] between compiled chunks.
+
+    Returns a :class:`sim.trajectory.Trajectory`; a run that leaves the barrier's domain
+    (|p(s,t)| >= B) or produces non-finite values stops there and says so in ``stop_reason``.
+    """
+    setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
+                     store_every=store_every, controller_uses_d=controller_uses_d,
+                     pddot_estimate=pddot_estimate, source=source)
+    disturbance = paper_disturbance(float(plant.D)) if disturbance is None else disturbance
+    t_levels = np.arange(setup.n_steps + 1) * setup.dt
+    d_arr = disturbance.sample(t_levels)
+    p_prev, p_curr, ctrl = _initial_state(setup, plant, free=free, p0=p0, pdot0=pdot0, x0=float(x0),
+                                          ub0=float(ub0), d0=float(d_arr[0]), uses_d=controller_uses_d)
+    params = dict(setup.base_parameters)
+    params.update({"x0": float(x0), "ub0": float(ub0), "disturbance": disturbance.to_dict(),
+                   "initial_condition": _describe_initial(p0, pdot0)})
+    n = setup.grid.n
+    n_rec = setup.n_steps // setup.store_every + 2
+    p_out = np.zeros((n_rec, n + 1))
+    v_out = np.zeros((n_rec, n + 1))
+    sig_out = np.zeros((n_rec, N_SIGNALS))
+    step_out = np.zeros(n_rec, dtype=np.int64)
+    counters = np.array([0, -1, -1], dtype=np.int64)
+    scratch = np.zeros(scratch_size(n))
+    total_levels = setup.n_steps + 1
+    status = STATUS_OK
+    k = 0
+    while k < total_levels:
+        k_stop = min(total_levels, k + CHUNK)
+        status = advance(p_prev, p_curr, ctrl, k, k_stop, k_stop == total_levels, setup.plant_arr,
+                         setup.consts.as_array(), free, setup.pddot_mode, controller_uses_d, d_arr,
+                         setup.src_space, setup.src_time, setup.store_every, p_out, v_out, sig_out,
+                         step_out, counters, scratch)
+        k = k_stop
+        if progress is not None:
+            progress(k / total_levels)
+        if status != STATUS_OK:
+            break
+    return _trajectory(setup, params, p_out, v_out, sig_out, step_out, int(counters[0]), status,
+                       int(counters[1]), float(p_curr[-1]))
+
+
+@dataclass(frozen=True, eq=False)
+class Ensemble:
+    """Many runs of one design: ``trajectories[j]`` started from the j-th initial condition."""
+
+    trajectories: tuple[Trajectory, ...]
+
+    def __len__(self) -> int:
+        return len(self.trajectories)
+
+    def __getitem__(self, j: int) -> Trajectory:
+        return self.trajectories[j]
+
+    def monitors(self) -> list[Any]:
+        """:func:`sim.monitors.compute_monitors` of every run."""
+        from .monitors import compute_monitors
+
+        return [compute_monitors(tr) for tr in self.trajectories]
+
+
+def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArray[np.float64],
+                      pdot0s: Sequence[Any] | NDArray[np.float64] | None = None,
+                      disturbances: Disturbance | Sequence[Disturbance] | None = None,
+                      x0s: float | Sequence[float] = DEFAULT_X0, ub0s: float | Sequence[float] = DEFAULT_UB0,
+                      free: bool = False, omega_x: float | None = None, t_end: float = DEFAULT_T_END,
+                      dt: float = DEFAULT_DT, dz: float = DEFAULT_DZ, store_every: int = 1000,
+                      controller_uses_d: bool = False, pddot_estimate: str = "model",
+                      progress: Progress | None = None) -> Ensemble:
+    """Advance many initial conditions of one design at once (compiled, threads over runs).
+
+    ``p0s`` is a sequence of initial deflections (callables or grid arrays, or a
+    (K, n+1) array); ``pdot0s``, ``disturbances``, ``x0s``, ``ub0s`` are one value for all
+    or one per run.  Other arguments as :func:`simulate`; ``store_every`` defaults to
+    1000 (every 0.1 s at dt = 1e-4) to keep memory in bounds.  Run j of the result
+    equals ``simulate`` with the same arguments (the same compiled step).
+    """
+    setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
+                     store_every=store_every, controller_uses_d=controller_uses_d,
+                     pddot_estimate=pddot_estimate, source=None)
+    runs = len(p0s)
+    if runs < 1:
+        raise SimulationError("simulate_ensemble needs at least one initial condition")
+
+    def per_run(value: Any, name: str) -> list[Any]:
+        if value is None or isinstance(value, (int, float, Disturbance)) or callable(value):
+            return [value] * runs
+        seq = list(value)
+        if len(seq) != runs:
+            raise SimulationError(f"{name}: expected {runs} values (one per initial condition), got {len(seq)}")
+        return seq
+
+    pdots = per_run(pdot0s, "pdot0s")
+    dists = per_run(disturbances, "disturbances")
+    x0_list = per_run(x0s, "x0s")
+    ub0_list = per_run(ub0s, "ub0s")
+    t_levels = np.arange(setup.n_steps + 1) * setup.dt
+    n = setup.grid.n
+    d_arr = np.zeros((runs, setup.n_steps + 1))
+    p_prev = np.zeros((runs, n + 1))
+    p_curr = np.zeros((runs, n + 1))
+    ctrl = np.zeros((runs, 6))
+    params_list = []
+    default_dist = paper_disturbance(float(plant.D))
+    for j in range(runs):
+        dist = default_dist if dists[j] is None else dists[j]
+        d_arr[j] = dist.sample(t_levels)
+        p_prev[j], p_curr[j], ctrl[j] = _initial_state(setup, plant, free=free, p0=p0s[j], pdot0=pdots[j],
+                                                       x0=float(x0_list[j]), ub0=float(ub0_list[j]),
+                                                       d0=float(d_arr[j, 0]), uses_d=controller_uses_d)
+        params = dict(setup.base_parameters)
+        params.update({"x0": float(x0_list[j]), "ub0": float(ub0_list[j]), "disturbance": dist.to_dict(),
+                       "initial_condition": _describe_initial(p0s[j], pdots[j]), "ensemble_index": j})
+        params_list.append(params)
+    n_rec = setup.n_steps // setup.store_every + 2
+    p_out = np.zeros((runs, n_rec, n + 1))
+    v_out = np.zeros((runs, n_rec, n + 1))
+    sig_out = np.zeros((runs, n_rec, N_SIGNALS))
+    step_out = np.zeros((runs, n_rec), dtype=np.int64)
+    counters = np.tile(np.array([0, -1, -1], dtype=np.int64), (runs, 1))
+    scratch = np.zeros((runs, scratch_size(n)))
+    status = np.zeros(runs, dtype=np.int64)
+    total_levels = setup.n_steps + 1
+    k = 0
+    chunk = max(CHUNK, total_levels // 20)
+    while k < total_levels:
+        k_stop = min(total_levels, k + chunk)
+        advance_many(p_prev, p_curr, ctrl, status, k, k_stop, k_stop == total_levels, setup.plant_arr,
+                     setup.consts.as_array(), free, setup.pddot_mode, controller_uses_d, d_arr,
+                     setup.src_space, setup.src_time, setup.store_every, p_out, v_out, sig_out, step_out,
+                     counters, scratch)
+        k = k_stop
+        if progress is not None:
+            progress(k / total_levels)
+        if np.all(status != STATUS_OK):
+            break
+    return Ensemble(tuple(
+        _trajectory(setup, params_list[j], p_out[j], v_out[j], sig_out[j], step_out[j], int(counters[j, 0]),
+                    int(status[j]), int(counters[j, 1]), float(p_curr[j, -1])) for j in range(runs)))

@@ -1,0 +1,423 @@
+"""The finite-difference scheme for (1)-(4) with the control law, and its stability limit.
+
+Scheme (second order in space and time)
+---------------------------------------
+Nodes z_i = i dz, i = 0..n (see :class:`sim.grid.Grid`), time levels t^k = k dt.
+
+* Interior nodes, (1) with central differences in space and time and a central
+  (time-symmetric) damping term::
+
+      m (p_i^{k+1} - 2 p_i^k + p_i^{k-1}) / dt^2 + c (p_i^{k+1} - p_i^{k-1}) / (2 dt)
+          = T (p_{i+1}^k - 2 p_i^k + p_{i-1}^k) / dz^2 + f_i^k
+
+  (f is an optional distributed load, zero for the paper's model; the
+  manufactured-solution test uses it).
+* Clamped end (2): p_0^k = 0.
+* Tip node (3), a half cell of string lumped with the tip mass::
+
+      (M + m dz/2) (p_n^{k+1} - 2 p_n^k + p_n^{k-1}) / dt^2 + (c dz/2) (p_n^{k+1} - p_n^{k-1}) / (2 dt)
+          + T (p_n^k - p_{n-1}^k) / dz = u^k + d^k + (dz/2) f_n^k.
+
+  This is the ghost-node treatment (central p'(s), ghost value eliminated with (1)
+  at z = s) and keeps second order at the tip; it is also the scheme whose discrete
+  energy is exactly balanced (:func:`sim.monitors.energy_balance`).
+* Start: p^{-1} = p^0 - dt v^0 + (dt^2/2) a^0 with a^0 from the semi-discrete
+  model, so that p^1 is the second-order Taylor step and the central velocity at
+  t = 0 equals the given p_t(z,0).
+* Velocities at the levels: v^k = (p^{k+1} - p^{k-1}) / (2 dt) (second order).
+* Controller: u^k = uo(ub^k) (4) needs only ub^k, so the string advances first; the
+  control law is then evaluated at t^k from p^k, v^k and the boundary slopes
+  (second-order one-sided differences, :meth:`sim.grid.Grid.boundary_slope`), and
+  (ub, x) of (18), (25) advance by the second-order Adams-Bashforth rule
+  (forward Euler on the first step).
+
+Stability: the explicit scheme is stable for dt < 2 / omega_max, omega_max the
+largest natural frequency of the semi-discrete undamped string
+(:func:`stability_limit`; about dz / sqrt(T/m), the CFL limit, for the paper's
+plant).  A run with dt at or above it is refused before it starts.
+
+p_tt'(s,t) in mu (20)
+---------------------
+No sensor measures it.  ``pddot_mode = MODEL`` (default) evaluates it from the
+semi-discrete model: the accelerations of the last three nodes from (1) and the
+tip equation (3) with the present p, p_t, u, and with d only if the controller is
+allowed to know it (``uses_d``), then the one-sided slope of those accelerations.
+``pddot_mode = DIFFERENCE`` uses the causal backward difference of the measured
+p_t'(s,t): (p_t'(s,t^k) - p_t'(s,t^{k-1})) / dt (first order, no model needed).
+
+Two implementations: :func:`advance` (numba, compiled once and cached on disk) and
+:func:`run_numpy_reference`, a straightforward per-step numpy loop used to
+cross-check the compiled kernel and as the benchmark baseline.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+from scipy.linalg import eigvalsh_tridiagonal
+
+from .control import CONTROL_OUTPUTS, control_law
+from .grid import Grid
+
+__all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STATUS_NONFINITE",
+           "stability_limit", "StabilityError", "advance", "advance_many", "run_numpy_reference",
+           "semi_discrete_matrices"]
+
+#: Scalar signals recorded at every stored instant, in column order.
+SIGNALS = ("p_s", "pdot_s", "slope", "slope_dot", "slope_ddot", "d", "ub", "x") + CONTROL_OUTPUTS
+SIG = {name: j for j, name in enumerate(SIGNALS)}
+N_SIGNALS = len(SIGNALS)
+
+MODEL = 0
+DIFFERENCE = 1
+
+STATUS_OK = 0
+STATUS_BARRIER = 1
+STATUS_NONFINITE = 2
+
+
+class StabilityError(ValueError):
+    """The time step is at or above the explicit scheme's stability limit."""
+
+
+def semi_discrete_matrices(grid: Grid, m: float, c: float, T: float, M: float
+                           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Lumped mass, damping (diagonals) and stiffness (dense) of nodes 1..n of the scheme.
+
+    mass = (m dz, ..., m dz, M + m dz/2), damping = (c dz, ..., c dz, c dz/2),
+    stiffness = (T/dz) tridiag(-1, 2, -1) with the last diagonal entry 1.
+    """
+    n, dz = grid.n, grid.dz
+    mass = np.full(n, m * dz)
+    mass[-1] = M + 0.5 * m * dz
+    damping = np.full(n, c * dz)
+    damping[-1] = 0.5 * c * dz
+    main = np.full(n, 2.0 * T / dz)
+    main[-1] = T / dz
+    stiffness = np.diag(main) - np.diag(np.full(n - 1, T / dz), 1) - np.diag(np.full(n - 1, T / dz), -1)
+    return mass, damping, stiffness
+
+
+def highest_frequency(grid: Grid, m: float, T: float, M: float) -> float:
+    """omega_max: the largest natural frequency of the semi-discrete undamped string [rad/s]."""
+    n, dz = grid.n, grid.dz
+    mass = np.full(n, m * dz)
+    mass[-1] = M + 0.5 * m * dz
+    main = np.full(n, 2.0 * T / dz)
+    main[-1] = T / dz
+    inv_sqrt = 1.0 / np.sqrt(mass)
+    diag = main * inv_sqrt * inv_sqrt
+    off = -(T / dz) * inv_sqrt[:-1] * inv_sqrt[1:]
+    top = eigvalsh_tridiagonal(diag, off, select="i", select_range=(n - 1, n - 1))
+    return float(math.sqrt(top[0]))
+
+
+def stability_limit(grid: Grid, m: float, T: float, M: float) -> float:
+    """The explicit scheme's limit: stable for dt < 2 / omega_max (leapfrog, central damping)."""
+    return 2.0 / highest_frequency(grid, m, T, M)
+
+
+def check_stability(grid: Grid, m: float, T: float, M: float, dt: float) -> float:
+    """Raise :class:`StabilityError` giving the limit when dt is not below it; return the limit."""
+    limit = stability_limit(grid, m, T, M)
+    if not dt < limit:
+        raise StabilityError(
+            f"dt = {dt:g} s is not below the stability limit of the explicit scheme on this grid: "
+            f"dt < 2/omega_max = {limit:.6g} s (omega_max = {2.0 / limit:.6g} rad/s for dz = "
+            f"{grid.dz:g}, CFL dz/sqrt(T/m) = {grid.dz / math.sqrt(T / m):.6g} s); choose dt < "
+            f"{limit:.6g}")
+    return limit
+
+
+@njit(cache=True)
+def _source(src_space: NDArray[np.float64], src_time: NDArray[np.float64], i: int, k: int) -> float:
+    total = 0.0
+    for q in range(src_space.shape[0]):
+        total += src_space[q, i] * src_time[q, k]
+    return total
+
+
+@njit(cache=True)
+def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
+            k_start: int, k_stop: int, final: bool,
+            plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
+            uses_d: bool, d_arr: NDArray[np.float64], src_space: NDArray[np.float64],
+            src_time: NDArray[np.float64], store_every: int,
+            p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
+            step_out: NDArray[np.int64], counters: NDArray[np.int64],
+            scratch: NDArray[np.float64]) -> int:  # pragma: no cover - compiled
+    """Advance one trajectory over the levels k = k_start .. k_stop - 1.
+
+    State (mutated in place): ``p_prev`` = p^{k-1}, ``p_curr`` = p^k, ``ctrl`` =
+    [ub, x, ub'_prev, x'_prev, p_t'(s)_prev, have_prev].  ``plant`` = [m, c, T, M, dz, dt].
+    Each level's record (p^k, v^k, SIGNALS) is written to row counters[0] of the
+    outputs when k is a multiple of ``store_every``; a run that stops, and the
+    last level when ``final``, always leaves its last good record stored.
+    counters = [records stored, event level, last stored level].
+    Returns STATUS_OK, STATUS_BARRIER (|p(s,t^k)| >= B: the control law is
+    undefined there) or STATUS_NONFINITE (record k not finite).
+    """
+    m = plant[0]
+    c = plant[1]
+    T = plant[2]
+    M = plant[3]
+    dz = plant[4]
+    dt = plant[5]
+    B = consts[6]
+    uM = consts[5]
+    n = p_curr.shape[0] - 1
+    mass_tip = M + 0.5 * m * dz
+    damp_tip = 0.5 * c * dz
+    dt2 = dt * dt
+    inv_int = 1.0 / (m + 0.5 * c * dt)
+    coef_int = m - 0.5 * c * dt
+    inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
+    coef_tip = mass_tip - 0.5 * damp_tip * dt
+    has_src = src_space.shape[0] > 0
+    p_next = scratch[0:n + 1]
+    v = scratch[n + 1:2 * n + 2]
+    prev_p = scratch[2 * n + 2:3 * n + 3]
+    prev_v = scratch[3 * n + 3:4 * n + 4]
+    rec = scratch[4 * n + 4:4 * n + 4 + N_SIGNALS]
+    prev_rec = scratch[4 * n + 4 + N_SIGNALS:4 * n + 4 + 2 * N_SIGNALS]
+    have_prev_rec = k_start > 0
+    prev_stored = counters[2] == k_start - 1
+    status = STATUS_OK
+    for k in range(k_start, k_stop):
+        if not free and not abs(p_curr[n]) < B:
+            status = STATUS_BARRIER
+            counters[1] = k
+            break
+        ub = ctrl[0]
+        x = ctrl[1]
+        u = 0.0 if free else uM * math.tanh(ub / uM)
+        dk = d_arr[k]
+        # string: p^{k+1}
+        p_next[0] = 0.0
+        total = 0.0
+        for i in range(1, n):
+            lap = (p_curr[i + 1] - 2.0 * p_curr[i] + p_curr[i - 1]) / (dz * dz)
+            rhs = T * lap
+            if has_src:
+                rhs += _source(src_space, src_time, i, k)
+            p_next[i] = (dt2 * rhs + 2.0 * m * p_curr[i] - coef_int * p_prev[i]) * inv_int
+            total += p_next[i]
+        force = u + dk - T * (p_curr[n] - p_curr[n - 1]) / dz
+        if has_src:
+            force += 0.5 * dz * _source(src_space, src_time, n, k)
+        p_next[n] = (dt2 * force + 2.0 * mass_tip * p_curr[n] - coef_tip * p_prev[n]) * inv_tip
+        total += p_next[n]
+        for i in range(n + 1):
+            v[i] = (p_next[i] - p_prev[i]) / (2.0 * dt)
+        y1 = p_curr[n]
+        y2 = v[n]
+        w = (3.0 * p_curr[n] - 4.0 * p_curr[n - 1] + p_curr[n - 2]) / (2.0 * dz)
+        wd = (3.0 * v[n] - 4.0 * v[n - 1] + v[n - 2]) / (2.0 * dz)
+        # model accelerations of the last three nodes (semi-discrete (1) and (3))
+        i = n - 2
+        acc0 = (T * (p_curr[i + 1] - 2.0 * p_curr[i] + p_curr[i - 1]) / (dz * dz) - c * v[i])
+        i = n - 1
+        acc1 = (T * (p_curr[i + 1] - 2.0 * p_curr[i] + p_curr[i - 1]) / (dz * dz) - c * v[i])
+        if has_src:
+            acc0 += _source(src_space, src_time, n - 2, k)
+            acc1 += _source(src_space, src_time, n - 1, k)
+        acc0 /= m
+        acc1 /= m
+        f_tip = u - T * (p_curr[n] - p_curr[n - 1]) / dz - damp_tip * v[n]
+        if uses_d:
+            f_tip += dk
+        if has_src:
+            f_tip += 0.5 * dz * _source(src_space, src_time, n, k)
+        acc2 = f_tip / mass_tip
+        wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) / (2.0 * dz)
+        if pddot_mode == DIFFERENCE and ctrl[5] > 0.5:
+            wdd = (wd - ctrl[4]) / dt
+        else:
+            wdd = wdd_model
+        rec[0] = y1
+        rec[1] = y2
+        rec[2] = w
+        rec[3] = wd
+        rec[4] = wdd
+        rec[5] = dk
+        if free:
+            for j in range(6, N_SIGNALS):
+                rec[j] = 0.0
+            ubdot = 0.0
+            xdot = 0.0
+        else:
+            rec[6] = ub
+            rec[7] = x
+            out = control_law(y1, y2, w, wd, wdd, ub, x, consts)
+            for j in range(len(out)):
+                rec[8 + j] = out[j]
+            ubdot = out[14]
+            xdot = out[15]
+        finite = math.isfinite(total)
+        for j in range(N_SIGNALS):
+            if not math.isfinite(rec[j]):
+                finite = False
+        if not finite:
+            status = STATUS_NONFINITE
+            counters[1] = k
+            break
+        if k % store_every == 0:
+            r = counters[0]
+            for i in range(n + 1):
+                p_out[r, i] = p_curr[i]
+                v_out[r, i] = v[i]
+            for j in range(N_SIGNALS):
+                sig_out[r, j] = rec[j]
+            step_out[r] = k
+            counters[0] = r + 1
+            counters[2] = k
+            prev_stored = True
+        else:
+            prev_stored = False
+        for i in range(n + 1):
+            prev_p[i] = p_curr[i]
+            prev_v[i] = v[i]
+        for j in range(N_SIGNALS):
+            prev_rec[j] = rec[j]
+        have_prev_rec = True
+        # controller states: Adams-Bashforth 2 (Euler on the first step)
+        if not free:
+            if ctrl[5] > 0.5:
+                ctrl[0] = ub + dt * (1.5 * ubdot - 0.5 * ctrl[2])
+                ctrl[1] = x + dt * (1.5 * xdot - 0.5 * ctrl[3])
+            else:
+                ctrl[0] = ub + dt * ubdot
+                ctrl[1] = x + dt * xdot
+            ctrl[2] = ubdot
+            ctrl[3] = xdot
+            ctrl[4] = wd
+            ctrl[5] = 1.0
+        for i in range(n + 1):
+            p_prev[i] = p_curr[i]
+            p_curr[i] = p_next[i]
+    if (status != STATUS_OK or final) and have_prev_rec and not prev_stored:
+        r = counters[0]
+        for i in range(n + 1):
+            p_out[r, i] = prev_p[i]
+            v_out[r, i] = prev_v[i]
+        for j in range(N_SIGNALS):
+            sig_out[r, j] = prev_rec[j]
+        last = counters[1] - 1 if status != STATUS_OK else k_stop - 1
+        step_out[r] = last
+        counters[0] = r + 1
+        counters[2] = last
+    return status
+
+
+@njit(cache=True, parallel=True)
+def advance_many(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
+                 status: NDArray[np.int64], k_start: int, k_stop: int, final: bool,
+                 plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool,
+                 pddot_mode: int, uses_d: bool, d_arr: NDArray[np.float64],
+                 src_space: NDArray[np.float64], src_time: NDArray[np.float64], store_every: int,
+                 p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
+                 step_out: NDArray[np.int64], counters: NDArray[np.int64],
+                 scratch: NDArray[np.float64]) -> None:  # pragma: no cover - compiled
+    """:func:`advance` for many trajectories at once (first axis), in parallel threads.
+
+    ``d_arr`` has one row per trajectory; trajectories whose ``status`` is not
+    STATUS_OK are left alone.
+    """
+    for j in prange(p_curr.shape[0]):
+        if status[j] == STATUS_OK:
+            status[j] = advance(p_prev[j], p_curr[j], ctrl[j], k_start, k_stop, final, plant, consts,
+                                free, pddot_mode, uses_d, d_arr[j], src_space, src_time,
+                                store_every, p_out[j], v_out[j], sig_out[j], step_out[j],
+                                counters[j], scratch[j])
+
+
+def scratch_size(n: int) -> int:
+    """Length of the work array :func:`advance` needs for a grid of n cells."""
+    return 4 * (n + 1) + 2 * N_SIGNALS
+
+
+def initial_previous_level(p0: NDArray[np.float64], v0: NDArray[np.float64], a0: NDArray[np.float64],
+                           dt: float) -> NDArray[np.float64]:
+    """p^{-1} = p^0 - dt v^0 + (dt^2/2) a^0 (the second-order Taylor start)."""
+    p_prev = p0 - dt * v0 + 0.5 * dt * dt * a0
+    p_prev[0] = 0.0
+    return p_prev
+
+
+def model_acceleration(p: NDArray[np.float64], v: NDArray[np.float64], force_tip: float,
+                       f: NDArray[np.float64] | None, m: float, c: float, T: float, M: float,
+                       dz: float) -> NDArray[np.float64]:
+    """Accelerations of every node from the semi-discrete model (1), (3) (zero at the clamp)."""
+    a = np.zeros_like(p)
+    a[1:-1] = (T * (p[2:] - 2.0 * p[1:-1] + p[:-2]) / dz**2 - c * v[1:-1]) / m
+    tip = force_tip - T * (p[-1] - p[-2]) / dz - 0.5 * c * dz * v[-1]
+    if f is not None:
+        a[1:-1] += f[1:-1] / m
+        tip += 0.5 * dz * f[-1]
+    a[-1] = tip / (M + 0.5 * m * dz)
+    return a
+
+
+def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64],
+                        ctrl: NDArray[np.float64], n_levels: int, plant: NDArray[np.float64],
+                        consts: NDArray[np.float64], free: bool, pddot_mode: int, uses_d: bool,
+                        d_arr: NDArray[np.float64]) -> dict[str, Any]:
+    """The same scheme as a straightforward per-step numpy loop (no compilation).
+
+    Runs levels 0 .. n_levels - 1 from p^{-1}, p^0 and stores every level.  No
+    distributed load and no stopping rule other than the barrier check: this is the
+    cross-check of :func:`advance` and the benchmark's baseline.
+    """
+    m, c, T, M, dz, dt = (float(q) for q in plant)
+    B, uM = consts[6], consts[5]
+    law = control_law.py_func
+    p_prev = p_prev.copy()
+    p_curr = p_curr.copy()
+    ub, x, ubdot_prev, xdot_prev, wd_prev, have_prev = (float(q) for q in ctrl)
+    mass_tip = M + 0.5 * m * dz
+    damp_tip = 0.5 * c * dz
+    records = np.zeros((n_levels, N_SIGNALS))
+    ps = np.zeros((n_levels, p_curr.size))
+    vs = np.zeros((n_levels, p_curr.size))
+    for k in range(n_levels):
+        if not free and not abs(p_curr[-1]) < B:
+            records, ps, vs = records[:k], ps[:k], vs[:k]
+            break
+        u = 0.0 if free else uM * math.tanh(ub / uM)
+        p_next = np.zeros_like(p_curr)
+        lap = (p_curr[2:] - 2.0 * p_curr[1:-1] + p_curr[:-2]) / dz**2
+        p_next[1:-1] = ((dt * dt * T * lap + 2.0 * m * p_curr[1:-1] - (m - 0.5 * c * dt) * p_prev[1:-1])
+                        / (m + 0.5 * c * dt))
+        force = u + d_arr[k] - T * (p_curr[-1] - p_curr[-2]) / dz
+        p_next[-1] = ((dt * dt * force + 2.0 * mass_tip * p_curr[-1]
+                       - (mass_tip - 0.5 * damp_tip * dt) * p_prev[-1])
+                      / (mass_tip + 0.5 * damp_tip * dt))
+        v = (p_next - p_prev) / (2.0 * dt)
+        w = (3.0 * p_curr[-1] - 4.0 * p_curr[-2] + p_curr[-3]) / (2.0 * dz)
+        wd = (3.0 * v[-1] - 4.0 * v[-2] + v[-3]) / (2.0 * dz)
+        a = model_acceleration(p_curr[-4:] if p_curr.size > 3 else p_curr, v[-4:], u + (d_arr[k] if uses_d else 0.0),
+                               None, m, c, T, M, dz)
+        wdd = (3.0 * a[-1] - 4.0 * a[-2] + a[-3]) / (2.0 * dz)
+        if pddot_mode == DIFFERENCE and have_prev:
+            wdd = (wd - wd_prev) / dt
+        rec = np.zeros(N_SIGNALS)
+        rec[:6] = (p_curr[-1], v[-1], w, wd, wdd, d_arr[k])
+        if not free:
+            rec[6:8] = (ub, x)
+            out = law(p_curr[-1], v[-1], w, wd, wdd, ub, x, consts)
+            rec[8:] = out
+            ubdot, xdot = out[14], out[15]
+            if have_prev:
+                ub, x = ub + dt * (1.5 * ubdot - 0.5 * ubdot_prev), x + dt * (1.5 * xdot - 0.5 * xdot_prev)
+            else:
+                ub, x = ub + dt * ubdot, x + dt * xdot
+            ubdot_prev, xdot_prev, wd_prev, have_prev = ubdot, xdot, wd, 1.0
+        records[k] = rec
+        ps[k] = p_curr
+        vs[k] = v
+        p_prev, p_curr = p_curr, p_next
+    return {"signals": records, "p": ps, "pdot": vs}

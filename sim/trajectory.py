@@ -1,0 +1,141 @@
+"""The :class:`Trajectory` result of a simulation and its ``.npz`` round-trip."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .grid import Grid
+from .scheme import SIGNALS
+
+__all__ = ["Trajectory", "NPZ_SIGNALS", "STOP_COMPLETED", "STOP_BARRIER", "STOP_NONFINITE"]
+
+STOP_COMPLETED = "completed"
+STOP_BARRIER = "left_barrier_domain"
+STOP_NONFINITE = "non_finite"
+
+#: Signals saved to ``.npz`` under their own names (all of :data:`sim.scheme.SIGNALS`).
+NPZ_SIGNALS = SIGNALS
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """One simulated run: the stored instants, the field and every boundary/controller signal.
+
+    Arrays (first axis: the stored instants ``t``, every ``store_every``-th time level,
+    plus the last level reached):
+
+    ``t`` (K,)
+        times [s].
+    ``z`` (n+1,)
+        grid nodes [m], z[0] = 0 clamped, z[-1] = s the tip.
+    ``p``, ``pdot`` (K, n+1)
+        deflection p(z,t) and velocity p_t(z,t) (central difference of the scheme's levels).
+    ``signals`` : dict name -> (K,) array, the names of :data:`sim.scheme.SIGNALS`:
+
+        * ``p_s`` = p(s,t) = y1 (7), ``pdot_s`` = p_t(s,t) = y2, ``slope`` = p'(s,t),
+          ``slope_dot`` = p_t'(s,t), ``slope_ddot`` = the controller's estimate of
+          p_tt'(s,t) used in (20), ``d`` = d(t) the disturbance applied at the tip (3);
+        * ``ub`` (18) the command, ``x`` the Nussbaum state (25), ``u`` = uo(ub) (4) the
+          applied input;
+        * ``v1``, ``v2``, ``v3`` (7)-(9), ``gamma1`` (12), ``gamma2`` (16),
+          ``dgamma2_dy1``, ``dgamma2_dy2``, ``dgamma2_dw``, ``dgamma2_dwd`` (partial
+          derivatives of gamma2 in y1, y2, p'(s,t), p_t'(s,t)), ``mu`` (20), ``eta`` (21),
+          ``epsbar`` (23), ``N`` = N(x) (24), ``eps`` = N(x) epsbar (22), ``ubdot`` (18),
+          ``xdot`` (25).
+
+        In the free case (u = 0) the controller is off and all controller signals are 0.
+        Every signal is also an attribute: ``traj.u``, ``traj.gamma2``, ...
+    ``parameters`` : dict
+        everything the run depends on: plant, gains, omega_x, x0, ub0, t_end, dt, dz,
+        store_every, free, controller_uses_d, pddot_estimate, the disturbance and its
+        bound, the initial condition, the scheme and its stability limit.
+    ``stop_reason``, ``stop_time``
+        ``"completed"`` (``stop_time`` = t_end), ``"left_barrier_domain"`` (|p(s,t)| >= B
+        at ``stop_time``; the control law is undefined there, so the run stops) or
+        ``"non_finite"`` (a non-finite value appeared at ``stop_time``).  The stored
+        arrays end at the last good instant before the stop and are always finite.
+    ``stop_value``
+        |p(s,t)| at ``stop_time`` for a run that left the barrier's domain (else NaN).
+    """
+
+    t: NDArray[np.float64]
+    z: NDArray[np.float64]
+    p: NDArray[np.float64]
+    pdot: NDArray[np.float64]
+    signals: dict[str, NDArray[np.float64]]
+    parameters: dict[str, Any]
+    stop_reason: str
+    stop_time: float
+    grid: Grid = field(repr=False)
+    stop_value: float = float("nan")
+
+    def __getattr__(self, name: str) -> NDArray[np.float64]:
+        signals = self.__dict__.get("signals")
+        if signals is not None and name in signals:
+            return signals[name]
+        raise AttributeError(f"Trajectory has no attribute or signal {name!r}")
+
+    @property
+    def boundary_deflection(self) -> NDArray[np.float64]:
+        """p(s,t) at the stored instants."""
+        return self.signals["p_s"]
+
+    @property
+    def free(self) -> bool:
+        return bool(self.parameters["free"])
+
+    @property
+    def completed(self) -> bool:
+        """True when the run reached its horizon t_end."""
+        return self.stop_reason == STOP_COMPLETED
+
+    def to_dict(self, include_arrays: bool = False) -> dict[str, Any]:
+        """JSON-ready: parameters, stop reason and time, sizes; the arrays as lists on request."""
+        out: dict[str, Any] = {
+            "parameters": self.parameters,
+            "stop_reason": self.stop_reason,
+            "stop_time": self.stop_time,
+            "stop_value": self.stop_value if math.isfinite(self.stop_value) else None,
+            "stored_instants": int(self.t.size),
+            "nodes": int(self.z.size),
+        }
+        if include_arrays:
+            out["arrays"] = {name: arr.tolist() for name, arr in self._arrays().items()}
+        return out
+
+    def _arrays(self) -> dict[str, NDArray[np.float64]]:
+        arrays = {"t": self.t, "z": self.z, "p": self.p, "pdot": self.pdot}
+        arrays.update(self.signals)
+        return arrays
+
+    def save_npz(self, path: str | Path) -> Path:
+        """Save to a compressed ``.npz``: ``t``, ``z``, ``p`` (len(t) x len(z)), ``pdot``, every
+        signal under its name (``u``, ``ub``, ``x``, ``v1``, ..., ``d``), and ``metadata``, a JSON
+        string with the parameters, the stop reason and the stop time."""
+        path = Path(path)
+        meta = {"parameters": self.parameters, "stop_reason": self.stop_reason,
+                "stop_time": self.stop_time, "stop_value": self.stop_value if math.isfinite(self.stop_value) else None,
+                "signals": list(self.signals)}
+        np.savez_compressed(path, metadata=np.array(json.dumps(meta)), **self._arrays())
+        return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> "Trajectory":
+        """Read a file written by :meth:`save_npz`."""
+        with np.load(path, allow_pickle=False) as data:
+            meta = json.loads(str(data["metadata"]))
+            signals = {name: np.array(data[name]) for name in meta["signals"]}
+            z = np.array(data["z"])
+            params = meta["parameters"]
+            return cls(t=np.array(data["t"]), z=z, p=np.array(data["p"]), pdot=np.array(data["pdot"]),
+                       signals=signals, parameters=params, stop_reason=meta["stop_reason"],
+                       stop_time=float(meta["stop_time"]),
+                       stop_value=float("nan") if meta.get("stop_value") is None else float(meta["stop_value"]),
+                       grid=Grid(float(params["plant"]["s"]["float"]), float(params["dz"])))
