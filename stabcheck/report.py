@@ -1,0 +1,261 @@
+"""The feasibility report: ``docs/feasibility-report.md`` and its figures, computed in one run.
+
+Every number in the report comes from a result object computed by this run;
+nothing is pasted.  Each section is a function ``(ctx) -> Section`` that
+returns its markdown and the numbers it printed (``Section.numbers``), so a
+test can compare them with the JSON output of the individual commands.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from . import __version__
+from .certify import CheckResult, certify
+from .conditions import CONDITIONS, MODES, condition_set
+from .params import PAPER_GAINS, PAPER_PLANT, Design
+from .sweep import sweep_1d, sweep_2d
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """What the run computes: ``quick`` shortens horizons and samples, never drops a section."""
+
+    out: Path
+    quick: bool = False
+    command: str = "python -m stabcheck report --out docs/"
+
+    @property
+    def figures(self) -> Path:
+        return self.out / "figures"
+
+    # sizes
+    @property
+    def k1_samples(self) -> int:
+        return 25 if self.quick else 100
+
+    @property
+    def map_shape(self) -> tuple[int, int]:
+        return (12, 8) if self.quick else (60, 40)
+
+    @property
+    def t_end(self) -> float:
+        return 2.0 if self.quick else 20.0
+
+    @property
+    def search_evaluations(self) -> int:
+        return 6 if self.quick else 60
+
+    @property
+    def examples(self) -> int:
+        return 3 if self.quick else 50
+
+
+@dataclass
+class Section:
+    title: str
+    body: str
+    numbers: dict[str, Any] = field(default_factory=dict)
+    figures: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Context:
+    settings: ReportSettings
+    design: Design
+    progress: Callable[[str], None]
+    results: dict[str, Any] = field(default_factory=dict)
+
+
+def _fmt(x: Any, digits: int = 6) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    try:
+        return f"{float(x):.{digits}g}"
+    except (TypeError, ValueError):
+        return str(x)
+
+
+def _table(header: list[str], rows: list[list[Any]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+# --- sections -------------------------------------------------------------------------
+
+def section_design(ctx: Context) -> Section:
+    d = ctx.design
+    rows = [[k, _fmt(v)] for k, v in d.plant.as_fractions().items()]
+    rows += [[k, _fmt(v)] for k, v in d.gains.as_fractions().items()]
+    body = ("Section IV of the paper (D = 0.1 from d(t) = 0.1 sin 2t). The paper does not state ωx; "
+            "the default ωx = 1 is used and recorded.\n\n" + _table(["parameter", "value"], rows))
+    return Section("Plant and gains", body, {"plant": d.plant.as_floats(), "gains": d.gains.as_floats()})
+
+
+def section_verdicts(ctx: Context) -> Section:
+    rows = []
+    numbers: dict[str, Any] = {}
+    detail: list[str] = []
+    for mode in MODES:
+        ctx.progress(f"certified check, mode {mode}")
+        feas = certify(ctx.design, mode, "feasibility")
+        ctx.results[f"check:{mode}"] = feas
+        d = feas.to_dict()
+        numbers[mode] = {"verdict": d["verdict"], "min_slack": d["min_slack"],
+                         "solver_min_slack": d["solver_min_slack"],
+                         "infeasible_subset": d["infeasible_subset"]}
+        best = None
+        if feas.feasible:
+            best = certify(ctx.design, mode, "decay-rate")
+            bound = certify(ctx.design, mode, "bound")
+            ctx.results[f"decay:{mode}"] = best
+            numbers[mode]["sigma_max"] = float(best.objective_value)
+            numbers[mode]["K_min"] = float(bound.objective_value)
+            numbers[mode]["constants"] = best.to_dict()["constants"]
+        cert = ("exact rational point" if feas.feasible else
+                "exact elimination: " + feas.reduction.reason)
+        rows.append([f"`{mode}`", f"**{d['verdict']}**", _fmt(d["solver_min_slack"]),
+                     ", ".join(d["infeasible_subset"]) or "—", cert,
+                     _fmt(numbers[mode].get("sigma_max")), _fmt(numbers[mode].get("K_min"))])
+        detail.append(_mode_detail(mode, feas, best))
+    body = (
+        "Each verdict is certified: *feasible* comes with a rational point at which every condition holds "
+        "in exact arithmetic; *infeasible* with the exact elimination of ζ, β, χ1–χ4 "
+        "(`stabcheck.reduction`), and a smallest infeasible subset whose proper subsets each have an "
+        "exactly checked point. The minimum slack is the convex program's optimum of the minimum "
+        "normalised slack (see [the checker's method](checker.md)).\n\n"
+        + _table(["mode", "verdict", "largest min slack", "smallest infeasible subset", "certificate",
+                  "max σ", "min K"], rows)
+        + "\n\n" + "\n\n".join(detail))
+    return Section("Verdict in each mode", body, numbers)
+
+
+def _mode_detail(mode: str, feas: CheckResult, best: CheckResult | None) -> str:
+    cset = condition_set(mode)
+    lines = [f"### Mode `{mode}`", "", cset.summary + ".", ""]
+    lines += [f"- change from the printed text: {c}" for c in cset.changes]
+    shown = best if best is not None else feas
+    pc = shown.point
+    lines += ["", ("Best point (maximal decay rate σ):" if best is not None else
+                   "Point of largest minimum slack (some conditions fail, as they must):"), ""]
+    lines.append(_table(["ζ", "β", "χ1", "χ2", "χ3", "χ4"],
+                        [[f"{v.numerator}/{v.denominator} ≈ {_fmt(v)}" for v in pc.aux.as_fractions().values()]]))
+    lines += ["", _table(["condition", "relation", "normalised slack", "holds"],
+                         [[c.name, c.relation, _fmt(pc.slacks[c.name], 9), _fmt(pc.holds[c.name])]
+                          for c in CONDITIONS])]
+    if best is not None and best.constants is not None:
+        c = best.constants.to_dict()
+        lines += ["", _table(["ϖ", "σ1", "σ2", "σ3", "σ", "ϱ0", "K"],
+                             [[_fmt(c[k]) for k in ("varpi", "sigma1", "sigma2", "sigma3", "sigma", "rho0",
+                                                    "ultimate_coefficient")]])]
+    if not feas.feasible:
+        lines += ["", "Certificate: " + "; ".join(feas.reduction.steps) + "; " + feas.reduction.reason + "."]
+        if feas.remedy is not None:
+            lines += ["", f"What would make it feasible: {feas.remedy.note}."]
+    return "\n".join(lines)
+
+
+def section_boundaries(ctx: Context) -> Section:
+    from .plots import plot_sweep_1d, plot_sweep_2d
+
+    s = ctx.settings
+    numbers: dict[str, Any] = {}
+    parts: list[str] = []
+    figures: list[str] = []
+    k1_values = np.linspace(0.1, 10, s.k1_samples)
+    for mode in MODES:
+        ctx.progress(f"k1 sweep, mode {mode}")
+        sw = sweep_1d(ctx.design.plant, ctx.design.gains, "k1", k1_values, mode)
+        ctx.results[f"sweep:{mode}"] = sw
+        name = f"sweep_k1_{mode}.png"
+        plot_sweep_1d(sw, s.figures / name)
+        figures.append(name)
+        numbers[f"k1_boundary:{mode}"] = sw.boundary
+        parts.append(f"- `{mode}`: boundary at k1 = "
+                     + (", ".join(f"{b:.7f}" for b in sw.boundary) or "none in 0.1..10")
+                     + f" ({sum(x.feasible for x in sw.samples)} of {len(sw.samples)} samples feasible) "
+                     f"![k1 sweep, {mode}](figures/{name})")
+    nx, ny = s.map_shape
+    ctx.progress("k1 x T map, mode sharpened")
+    mp = sweep_2d(ctx.design.plant, ctx.design.gains, ("k1", "T"),
+                  (np.linspace(0.2, 15, nx), np.linspace(1, 20, ny)), "sharpened")
+    name = "map_k1_T_sharpened.png"
+    plot_sweep_2d(mp, s.figures / name)
+    figures.append(name)
+    numbers["map_boundary"] = mp.boundary
+    numbers["map_feasible_fraction"] = float(mp.feasible.mean())
+    rows = [[_fmt(t), f"{b:.7f}"] for b, t in mp.boundary]
+    body = ("Along κ1 (0.1 to 10, the other gains as in the paper), with each boundary bisected to 1e-6 "
+            "with exact decisions:\n\n" + "\n".join(parts)
+            + f"\n\nA map of κ1 × T in `sharpened` mode ({nx} × {ny} grid, "
+            f"{100 * mp.feasible.mean():.1f}% feasible):\n\n![k1 x T](figures/{name})\n\n"
+            + _table(["T", "κ1 boundary"], rows))
+    return Section("Feasibility boundaries", body, numbers, figures)
+
+
+SECTIONS: list[Callable[[Context], Section]] = [section_design, section_verdicts, section_boundaries]
+
+
+def register_section(fn: Callable[[Context], Section]) -> Callable[[Context], Section]:
+    """Add a section (used by the simulation, proof and validation sections)."""
+    SECTIONS.append(fn)
+    return fn
+
+
+def build_report(settings: ReportSettings, design: Design | None = None,
+                 progress: Callable[[str], None] | None = None) -> tuple[str, dict[str, Any]]:
+    """Compute every section; return the markdown and the numbers by section title."""
+    from . import report_sections  # noqa: F401  (registers the remaining sections)
+
+    design = design or Design(PAPER_PLANT, PAPER_GAINS)
+    settings.figures.mkdir(parents=True, exist_ok=True)
+    ctx = Context(settings, design, progress or (lambda msg: None))
+    start = time.monotonic()
+    sections = [fn(ctx) for fn in SECTIONS]
+    elapsed = time.monotonic() - start
+    head = [
+        "# Feasibility report: boundary control of a vibrating string with input saturation and "
+        "output constraint",
+        "",
+        f"Generated by stabcheck {__version__} with `{settings.command}`"
+        + (" (quick: short horizons, few samples)" if settings.quick else "")
+        + f" in {elapsed:.0f} s (Python {platform.python_version()}). Every number below is computed "
+        "by that run.",
+        "",
+        "Paper: IEEE Access 2020, DOI 10.1109/ACCESS.2020.2983054. The package's method notes: "
+        "[checker](checker.md), [simulator](simulator.md), [proof audit and errata](errata.md), "
+        "[validation](validation.md).",
+        "",
+        "## Contents",
+        "",
+    ]
+    head += [f"{i}. [{s.title}](#{_anchor(s.title)})" for i, s in enumerate(sections, 1)]
+    text = "\n".join(head) + "\n\n" + "\n\n".join(f"## {s.title}\n\n{s.body}" for s in sections) + "\n"
+    numbers = {s.title: s.numbers for s in sections}
+    numbers["_meta"] = {"version": __version__, "elapsed_s": elapsed, "quick": settings.quick}
+    return text, numbers
+
+
+def _anchor(title: str) -> str:
+    keep = "".join(ch for ch in title.lower() if ch.isalnum() or ch in " -")
+    return keep.replace(" ", "-")
+
+
+def write_report(settings: ReportSettings, progress: Callable[[str], None] | None = None) -> Path:
+    text, numbers = build_report(settings, progress=progress)
+    settings.out.mkdir(parents=True, exist_ok=True)
+    path = settings.out / "feasibility-report.md"
+    path.write_text(text)
+    import json
+
+    (settings.figures / "report-numbers.json").write_text(json.dumps(numbers, indent=1, default=float))
+    return path
