@@ -20,10 +20,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stabcheck.certify import certify  # noqa: E402
-from stabcheck.conditions import PAPER  # noqa: E402
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design  # noqa: E402
-from stabcheck.search import FeasibilityProgram, feasibility_program  # noqa: E402
+from stabcheck.certify import certify
+from stabcheck.conditions import PAPER
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.search import FeasibilityProgram, feasibility_program
 
 
 def timed(fn, repeat: int = 5) -> float:

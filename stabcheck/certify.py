@@ -15,9 +15,11 @@ is raised instead of a verdict.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Any, Iterable
+from typing import Any
+from collections.abc import Iterable
 
 from .conditions import CONDITION_NAMES, CONDITIONS, ConditionSet, condition_set
 from .constants import LemmaConstants, sigma3_terms
@@ -81,7 +83,7 @@ def _round_and_check(cset: ConditionSet, plant: Plant, gains: Gains, point: dict
 
 def _nearest_valid(point: dict[str, float]) -> Auxiliary:
     """A positive rational point near ``point`` (for reporting slacks of an infeasible design)."""
-    fixed = {k: (v if v > 0 and v == v else 1e-9) for k, v in point.items()}
+    fixed = {k: (v if v > 0 and not math.isnan(v) else 1e-9) for k, v in point.items()}
     aux = rationalise(fixed, 10 ** 9)
     assert aux is not None
     return aux
@@ -218,12 +220,11 @@ def remedy(cset: ConditionSet, plant: Plant, gains: Gains, binding: tuple[str, .
         intervals = feasible_intervals_along(cset, plant, gains, name, float(x / 1000), float(x * 1000))
         if not intervals:
             continue
-        import math
         distance = min(0.0 if a <= x <= b else min(abs(math.log(x / a)), abs(math.log(x / b)))
                        for a, b in intervals)
         lo_scan, hi_scan = x / 1000, x * 1000
 
-        def show(a: float, b: float) -> str:
+        def show(a: float, b: float, lo_scan: float = lo_scan, hi_scan: float = hi_scan) -> str:
             left = f"<= {a:.3g} (scan limit)" if a == lo_scan else f"{a:.7g}"
             right = f">= {b:.3g} (scan limit)" if b == hi_scan else f"{b:.7g}"
             return f"({left}, {right})"

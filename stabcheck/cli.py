@@ -15,7 +15,8 @@ import argparse
 import importlib
 import json
 import sys
-from typing import Any, Sequence
+from typing import Any
+from collections.abc import Sequence
 
 from . import __version__
 from .conditions import MODES

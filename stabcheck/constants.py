@@ -91,7 +91,7 @@ class LemmaConstants:
     ultimate_coefficient: Any
 
     @classmethod
-    def at(cls, v: Values) -> "LemmaConstants":
+    def at(cls, v: Values) -> LemmaConstants:
         return cls(varpi(v), phi1(v), phi2(v), sigma1(v), sigma2(v), sigma3(v), sigma(v),
                    rho0(v), ultimate_coefficient(v))
 

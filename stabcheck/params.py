@@ -26,7 +26,8 @@ import tomllib
 from dataclasses import dataclass, fields
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
 Number = int | float | Fraction | str
 

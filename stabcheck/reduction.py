@@ -42,10 +42,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from fractions import Fraction
-from typing import Iterable
+from collections.abc import Iterable
 
 from .conditions import CONDITION_NAMES, ConditionSet
-from .params import Gains, Plant
+from .params import Auxiliary, Gains, Plant
 
 Interval = tuple[Fraction, Fraction | None]  # [lo, hi], hi None = unbounded
 
@@ -182,7 +182,7 @@ def k1_limit(cset: ConditionSet, plant: Plant) -> Fraction:
     return 2 * R
 
 
-def witness(cset: ConditionSet, plant: Plant, gains: Gains) -> "Auxiliary | None":
+def witness(cset: ConditionSet, plant: Plant, gains: Gains) -> Auxiliary | None:
     """A rational point built from the elimination, for the full condition set (None if infeasible).
 
     With w the maximiser of G: zeta = w/T; beta T = 1 when R w > 1, else
@@ -192,7 +192,6 @@ def witness(cset: ConditionSet, plant: Plant, gains: Gains) -> "Auxiliary | None
     when a solver's rounded point fails near a feasibility boundary.
     """
     from .certify import check_point  # local: certify imports this module
-    from .params import Auxiliary
 
     red = decide(cset, plant, gains)
     if not red.feasible or red.best_w is None:

@@ -50,7 +50,8 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any, Iterable
+from typing import Any
+from collections.abc import Iterable
 
 import cvxpy as cp
 import numpy as np
@@ -106,7 +107,7 @@ class _Coefficients:
     values: dict[str, float]
 
     @classmethod
-    def of(cls, cset: ConditionSet, plant: Plant, gains: Gains) -> "_Coefficients":
+    def of(cls, cset: ConditionSet, plant: Plant, gains: Gains) -> _Coefficients:
         p, g = plant.as_floats(), gains.as_floats()
         C, y, omega = float(cset.poincare(plant)), float(cset.young42), float(cset.varpi_coefficient(plant))
         zbar = 2 * g["k3"] / p["T"]
@@ -185,7 +186,7 @@ class FeasibilityProgram:
             par.value = coeffs[name]
         self.tau4_norm.value = coeffs["tau4_norm"]
 
-    def solve(self, cset: ConditionSet, plant: Plant, gains: Gains) -> "FeasibilitySolution":
+    def solve(self, cset: ConditionSet, plant: Plant, gains: Gains) -> FeasibilitySolution:
         self.set(cset, plant, gains)
         status = _solve(self.problem)
         if status == cp.INFEASIBLE:  # cannot happen: t is free; kept as a guard
