@@ -318,7 +318,12 @@ def _optimise(cset: ConditionSet, plant: Plant, gains: Gains, objective: str
             v = cset.values(plant, gains, check.aux, exact=True)
             consts = LemmaConstants.at(v)
             value = consts.sigma if objective == "decay-rate" else consts.ultimate_coefficient
-            info = {"varpi": found.varpi, "solver_value": found.value, "grid_points": found.grid_points,
+            if objective == "decay-rate":
+                solver_value = found.value  # sigma
+            else:  # the program maximises zeta sigma3; K = 2 s (1 + varpi) / (T (1 - varpi) zeta sigma3)
+                s_, T_ = float(plant.s), float(plant.T)
+                solver_value = 2 * s_ * (1 + found.varpi) / (T_ * (1 - found.varpi) * found.value)
+            info = {"varpi": found.varpi, "solver_value": solver_value, "grid_points": found.grid_points,
                     "bracket_width": found.resolution, "margin": margin,
                     "sigma3_terms": {k: float(t) for k, t in sigma3_terms(v).items()}}
             return check, value, info
