@@ -1,0 +1,249 @@
+"""simulate(): input checks, stopping rules, the Trajectory and its .npz, monitors, ensembles."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
+
+import sim
+from sim.monitors import JSON_KEYS, compute_monitors
+from sim.run import _initial_state, _prepare
+from sim.scheme import SIGNALS, run_numpy_reference
+from sim.trajectory import Trajectory
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+
+CI = settings(max_examples=15, deadline=None, derandomize=True)
+EXTRA_ARRAYS = ("pdot", "v1", "v2", "v3", "gamma1", "gamma2", "dgamma2_dy2", "eta", "N", "xdot", "epsbar", "d")
+
+
+# ---------------------------------------------------------------- input checks
+def test_rejects_nonzero_deflection_at_the_clamp() -> None:
+    with pytest.raises(sim.SimulationError, match=r"p\(0,0\)"):
+        sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=lambda z: 0.05 + 0.01 * z, t_end=0.01)
+
+
+def test_rejects_initial_tip_outside_the_barrier() -> None:
+    with pytest.raises(sim.SimulationError, match=r"\|p\(s,0\)\| = 0.12 is not below B"):
+        sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=lambda z: 0.12 * z, t_end=0.01)
+    # the free string has no barrier
+    assert sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, p0=lambda z: 0.12 * z, t_end=0.01).completed
+
+
+def test_rejects_disturbance_above_its_bound() -> None:
+    with pytest.raises(sim.SimulationError, match="exceeds its stated bound D = 0.05"):
+        sim.simulate(PAPER_PLANT, PAPER_GAINS, disturbance=sim.Disturbance(lambda t: 0.1 * np.sin(2 * t), 0.05),
+                     t_end=1.0)
+
+
+def test_rejects_grid_that_does_not_divide_the_string() -> None:
+    with pytest.raises(sim.GridError, match="does not divide"):
+        sim.simulate(PAPER_PLANT, PAPER_GAINS, dz=0.03, t_end=0.01)
+
+
+def test_rejects_array_of_wrong_length() -> None:
+    with pytest.raises(ValueError, match="needs 21 values"):
+        sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=np.zeros(20), t_end=0.01)
+
+
+def test_array_initial_condition_equals_callable() -> None:
+    z = sim.Grid(1.0, 0.05).z
+    a = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=0.05 * z**2, t_end=0.5)
+    b = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=lambda z: 0.05 * z**2, t_end=0.5)
+    np.testing.assert_array_equal(a.p, b.p)
+
+
+def test_non_vectorised_callables_are_accepted() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, p0=lambda z: 0.1 * math.sin(z),
+                      disturbance=sim.Disturbance(lambda t: 0.1 * math.sin(2 * t), 0.1), t_end=0.1)
+    assert tr.completed
+
+
+# ---------------------------------------------------------------- results and parameters
+def test_defaults_are_the_paper_and_are_recorded() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.05)
+    par = tr.parameters
+    assert par["dt"] == 1e-4 and par["dz"] == 0.05 and par["x0"] == 0.0 and par["ub0"] == 0.0
+    assert par["omega_x"] == float(PAPER_GAINS.omega_x)
+    assert par["pddot_estimate"] == "model" and par["controller_uses_d"] is False
+    assert par["disturbance"] == {"description": "0.1*sin(2*t)", "bound": 0.1}
+    assert par["initial_condition"] == {"p0": "0.1*z", "pdot0": "0"}
+    assert par["plant"]["M"]["float"] == 2.0 and par["gains"]["B"]["exact"] == "3/25"
+    np.testing.assert_allclose(tr.p[0], 0.1 * tr.z)
+    assert tr.pdot[0] == pytest.approx(np.zeros(21))
+    assert sim.DEFAULT_T_END == 20.0
+
+
+def test_store_every_keeps_the_last_level() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, t_end=0.0105, store_every=20)
+    np.testing.assert_allclose(tr.t, [0, 0.002, 0.004, 0.006, 0.008, 0.010, 0.0105], atol=1e-12)
+    full = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, t_end=0.0105, store_every=1)
+    np.testing.assert_array_equal(tr.p, full.p[[0, 20, 40, 60, 80, 100, 105]])
+
+
+def test_trajectory_npz_round_trip(tmp_path) -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.2, store_every=50)
+    path = tr.save_npz(tmp_path / "run.npz")
+    with np.load(path) as data:
+        for name in ("t", "z", "p", "u", "ub", "x") + EXTRA_ARRAYS:
+            assert name in data.files, name
+        assert data["p"].shape == (data["t"].size, data["z"].size)
+        assert data["pdot"].shape == data["p"].shape
+        meta = json.loads(str(data["metadata"]))
+        assert meta["parameters"]["gains"]["k1"]["float"] == 3.0
+    back = Trajectory.load_npz(path)
+    np.testing.assert_array_equal(back.p, tr.p)
+    np.testing.assert_array_equal(back.gamma2, tr.gamma2)
+    assert back.parameters == json.loads(json.dumps(tr.parameters))
+    assert back.stop_reason == tr.stop_reason
+
+
+def test_extra_arrays_are_consistent_with_the_law() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.3, store_every=1)
+    B = 0.12
+    np.testing.assert_allclose(tr.v1, tr.p_s)
+    np.testing.assert_allclose(tr.gamma1, -3 * tr.v1 - (B**2 - tr.v1**2) * tr.slope)
+    np.testing.assert_allclose(tr.v2, tr.pdot_s - tr.gamma1)
+    np.testing.assert_allclose(tr.v3, tr.u - tr.gamma2)
+    np.testing.assert_allclose(tr.N, tr.x**2 * np.cos(tr.x))
+    np.testing.assert_allclose(tr.xdot, 1.0 * 2.0 * tr.v3 * tr.epsbar)
+    np.testing.assert_allclose(tr.u, 0.25 * np.tanh(tr.ub / 0.25))
+    np.testing.assert_allclose(tr.d, 0.1 * np.sin(2 * tr.t), atol=1e-15)
+    np.testing.assert_allclose(tr.pdot[:, -1], tr.pdot_s)
+    # the state x follows its own rate (25): AB2 integration of the recorded xdot
+    ab2 = tr.x[0] + np.concatenate([[0.0], 1e-4 * tr.xdot[:1],
+                                    1e-4 * (1.5 * tr.xdot[1:-1] - 0.5 * tr.xdot[:-2])]).cumsum()
+    np.testing.assert_allclose(tr.x, ab2, rtol=1e-9, atol=1e-9 * np.abs(tr.x).max())
+
+
+def test_grid_quadratures() -> None:
+    g = sim.Grid(1.0, 0.05)
+    assert g.integral(g.z**2) == pytest.approx(1 / 3 + 0.05**2 / 6, rel=1e-14)   # trapezoid rule, exactly
+    assert g.integral(np.ones(21)) == pytest.approx(1.0)
+    assert g.integral_of_squared_gradient(0.1 * g.z) == pytest.approx(0.01)
+    e1 = abs(g.boundary_slope(np.sin(g.z)) - math.cos(1.0))
+    g2 = sim.Grid(1.0, 0.025)
+    e2 = abs(g2.boundary_slope(np.sin(g2.z)) - math.cos(1.0))
+    assert e1 < 5e-4 and 3.8 < e1 / e2 < 4.2          # second order, error dz^2/3 |f'''(s)|
+    two = np.stack([g.z, 2 * g.z])
+    np.testing.assert_allclose(g.integral(two), [0.5, 1.0])
+
+
+# ---------------------------------------------------------------- stopping rules
+def test_paper_closed_loop_stops_at_the_barrier_with_a_verdict() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=20.0)
+    mon = compute_monitors(tr)
+    assert tr.stop_reason == "left_barrier_domain"
+    assert 0 < tr.stop_time < 20 and tr.stop_value >= 0.12
+    assert mon.first_breach_time == tr.stop_time and not mon.t_end_reached
+    assert mon.verdict.startswith("CONSTRAINT VIOLATED") and f"{tr.stop_time:.6g}" in mon.verdict
+    assert mon.finite and np.all(np.abs(tr.p_s) < 0.12)
+    assert mon.saturated_fraction > 0.99 and mon.max_abs_ub > 1e20
+
+
+def test_non_finite_values_stop_the_run() -> None:
+    gains = PAPER_GAINS.replace(omega_x="1e150")   # x jumps to ~1e161 in one step, N(x) overflows next
+    tr = sim.simulate(PAPER_PLANT, gains, t_end=1.0, store_every=1)
+    mon = compute_monitors(tr)
+    assert tr.stop_reason == "non_finite" and mon.verdict_code == "non_finite"
+    assert mon.verdict.startswith("BLOW-UP") and not mon.t_end_reached
+    for arr in [tr.p, tr.pdot] + list(tr.signals.values()):
+        assert np.all(np.isfinite(arr))
+    assert tr.t.size >= 1 and tr.t[-1] < tr.stop_time
+
+
+def test_monitor_json_keys_and_values() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, t_end=5.0)
+    out = compute_monitors(tr).to_dict()
+    assert tuple(out)[:len(JSON_KEYS)] == JSON_KEYS
+    json.dumps(out, allow_nan=False)
+    assert out["first_breach_time"] is None and out["finite"] and out["t_end_reached"]
+    assert out["max_abs_u"] == 0.0 and out["verdict"].startswith("free string")
+    assert out["max_abs_boundary_deflection"] == pytest.approx(np.abs(tr.p_s).max())
+
+
+def test_monitors_count_sign_changes_and_saturation() -> None:
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.5, store_every=1)
+    u = tr.u
+    mon = compute_monitors(tr)
+    signs = np.sign(u[u != 0])
+    assert mon.u_sign_changes == int(np.sum(signs[1:] != signs[:-1]))
+    assert mon.saturated_fraction == pytest.approx(np.mean(np.abs(u[:-1]) > 0.99 * 0.25), abs=1e-9)
+
+
+# ---------------------------------------------------------------- compiled vs numpy, ensembles
+def _reference(free: bool, t_end: float, **kwargs):
+    setup = _prepare(PAPER_PLANT, PAPER_GAINS, free=free, omega_x=kwargs.get("omega_x"), t_end=t_end, dt=1e-4,
+                     dz=0.05, store_every=1, controller_uses_d=False, pddot_estimate="model", source=None)
+    d = 0.1 * np.sin(2 * np.arange(setup.n_steps + 1) * 1e-4)
+    p_prev, p_curr, ctrl = _initial_state(setup, PAPER_PLANT, free=free, p0=kwargs.get("p0"), pdot0=None,
+                                          x0=kwargs.get("x0", 0.0), ub0=0.0, d0=0.0, uses_d=False)
+    return run_numpy_reference(p_prev, p_curr, ctrl, setup.n_steps + 1, setup.plant_arr, setup.consts.as_array(),
+                               free, 0, False, d)
+
+
+@pytest.mark.parametrize("free", [True, False])
+def test_compiled_kernel_equals_numpy_loop(free: bool) -> None:
+    """Two implementations of the scheme: free string for 1 s; a tame closed loop (omega_x = 1e-6,
+    p(z,0) = 0.001 z, far from the barrier) for 1 s."""
+    kwargs = {} if free else {"omega_x": 1e-6, "p0": lambda z: 0.001 * z}
+    ref = _reference(free, 1.0, **kwargs)
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=free, t_end=1.0, store_every=1, **kwargs)
+    # round-off differences (operation order) grow like k^2 in the leapfrog: measured 6e-11 after 1e4 steps
+    np.testing.assert_allclose(tr.p, ref["p"], rtol=0, atol=1e-8 * np.abs(ref["p"]).max())
+    for j, name in enumerate(SIGNALS):
+        want = ref["signals"][:, j]
+        np.testing.assert_allclose(tr.signals[name], want, rtol=0, atol=1e-6 * (1e-300 + np.abs(want).max()),
+                                   err_msg=name)
+
+
+def test_ensemble_runs_equal_single_runs() -> None:
+    p0s = [lambda z: 0.1 * z, lambda z: 0.05 * np.sin(np.pi * z / 2), 0.001 * sim.Grid(1.0, 0.05).z]
+    x0s = [0.0, 1.0, 0.5]
+    ens = sim.simulate_ensemble(PAPER_PLANT, PAPER_GAINS, p0s=p0s, x0s=x0s, t_end=2.0, store_every=100,
+                                omega_x=1e-6)
+    assert len(ens) == 3
+    for j in range(3):
+        single = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=p0s[j], x0=x0s[j], t_end=2.0, store_every=100,
+                              omega_x=1e-6)
+        np.testing.assert_array_equal(ens[j].p, single.p)
+        np.testing.assert_array_equal(ens[j].ub, single.ub)
+        assert ens[j].stop_reason == single.stop_reason
+    assert [m.verdict_code for m in ens.monitors()] == [compute_monitors(s).verdict_code for s in ens.trajectories]
+
+
+def test_ensemble_stops_runs_independently() -> None:
+    ens = sim.simulate_ensemble(PAPER_PLANT, PAPER_GAINS, p0s=[lambda z: 0.1 * z, lambda z: 0.001 * z],
+                                omega_x=1e-6, t_end=8.0, store_every=100)
+    single = sim.simulate(PAPER_PLANT, PAPER_GAINS, omega_x=1e-6, t_end=8.0, store_every=100)
+    assert ens[0].stop_reason == single.stop_reason == "left_barrier_domain"
+    assert ens[0].stop_time == single.stop_time
+    assert ens[1].completed
+
+
+# ---------------------------------------------------------------- invariants (hypothesis)
+@CI
+@example(amplitude=0.0, power=1.0)
+@example(amplitude=0.119, power=1.0)
+@given(amplitude=st.floats(-0.119, 0.119), power=st.floats(1.0, 4.0))
+def test_closed_loop_input_never_exceeds_uM(amplitude: float, power: float) -> None:
+    """(57): whatever the command does, |u| <= uM; the stored arrays stay finite."""
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=lambda z: amplitude * z**power, t_end=0.5, store_every=5)
+    mon = compute_monitors(tr)
+    assert mon.max_abs_u <= 0.25
+    assert mon.finite
+
+
+@CI
+@given(scale=st.floats(0.0, 0.1), freq=st.floats(0.1, 10.0))
+def test_free_string_energy_decays_without_disturbance(scale: float, freq: float) -> None:
+    """Damped free string, d = 0: the discrete energy never increases."""
+    from sim.monitors import discrete_energy
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, p0=lambda z: scale * np.sin(freq * z),
+                      disturbance=sim.Disturbance.none(), t_end=0.5, dt=1e-3, store_every=1)
+    _, energy = discrete_energy(tr, PAPER_PLANT)
+    assert np.all(np.diff(energy) <= 1e-15 * max(1e-300, energy[0]) + 1e-300)
