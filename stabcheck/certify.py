@@ -141,7 +141,8 @@ def feasible_point(cset: ConditionSet, plant: Plant, gains: Gains,
     """An exactly verified rational point for ``subset``, from the feasibility program."""
     subset = tuple(CONDITION_NAMES if subset is None else subset)
     if not subset or set(subset) <= {"(50)", "(51)"}:
-        aux = Auxiliary(zeta=1, beta=1, chi1=1, chi2=1, chi3=1, chi4=1)
+        one = Fraction(1)
+        aux = Auxiliary(zeta=one, beta=one, chi1=one, chi2=one, chi3=one, chi4=one)
         return aux if check_point(cset, plant, gains, aux, subset).ok else None
     solution = feasibility_program(subset).solve(cset, plant, gains)
     if solution.min_slack <= 0:

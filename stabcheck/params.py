@@ -172,8 +172,9 @@ DEFAULT_OMEGA_X = Fraction(1)
 
 #: Section IV of the paper.  D = 0.1 from d(t) = 0.1 sin(2t); omega_x is not
 #: stated in the paper and defaults to 1.
-PAPER_PLANT = Plant(s=1, c="0.5", m="0.1", T=5, M=2, D="0.1")
-PAPER_GAINS = Gains(kappa=8, k1=3, k2=1, k3="6.5", k4="6.5", uM="0.25", B="0.12",
+F = Fraction
+PAPER_PLANT = Plant(s=F(1), c=F("0.5"), m=F("0.1"), T=F(5), M=F(2), D=F("0.1"))
+PAPER_GAINS = Gains(kappa=F(8), k1=F(3), k2=F(1), k3=F("6.5"), k4=F("6.5"), uM=F("0.25"), B=F("0.12"),
                     omega_x=DEFAULT_OMEGA_X)
 
 PRESETS: dict[str, tuple[Plant, Gains]] = {"paper": (PAPER_PLANT, PAPER_GAINS)}

@@ -119,6 +119,7 @@ def section_verdicts(ctx: Context) -> Section:
             best = certify(ctx.design, mode, "decay-rate")
             bound = certify(ctx.design, mode, "bound")
             ctx.results[f"decay:{mode}"] = best
+            assert best.objective_value is not None and bound.objective_value is not None
             numbers[mode]["sigma_max"] = float(best.objective_value)
             numbers[mode]["K_min"] = float(bound.objective_value)
             numbers[mode]["constants"] = best.to_dict()["constants"]

@@ -96,6 +96,14 @@ def _solve(problem: cp.Problem) -> str:
                       "the result is not used")
 
 
+def _val(expr: cp.Expression) -> float:
+    """The solved value of a scalar variable or expression."""
+    value = expr.value
+    if value is None:
+        raise SolverError(f"no value for {expr} after an optimal solve")
+    return float(value)
+
+
 def _pos(name: str) -> cp.Parameter:
     return cp.Parameter(nonneg=True, name=name)
 
@@ -191,17 +199,17 @@ class FeasibilityProgram:
         status = _solve(self.problem)
         if status == cp.INFEASIBLE:  # cannot happen: t is free; kept as a guard
             raise SolverError("feasibility program reported infeasible although t is unbounded below")
-        zeta, beta = float(self.zeta.value), float(self.beta.value)
+        zeta, beta, q = _val(self.zeta), _val(self.beta), _val(self.q)
         a = abs(beta * plant.as_floats()["T"] - 1)
-        chi4 = float(self.q.value) / a if a > 1e-14 and self.q.value > 0 else 1.0
+        chi4 = q / a if a > 1e-14 and q > 0 else 1.0
         point = {
             "zeta": zeta, "beta": beta,
-            "chi1": float(self.g.value) / zeta if zeta > 0 else np.nan,
-            "chi2": float(self.h.value) / zeta if zeta > 0 else np.nan,
-            "chi3": float(self.j.value) / beta if beta > 0 else np.nan,
+            "chi1": _val(self.g) / zeta if zeta > 0 else np.nan,
+            "chi2": _val(self.h) / zeta if zeta > 0 else np.nan,
+            "chi3": _val(self.j) / beta if beta > 0 else np.nan,
             "chi4": chi4,
         }
-        return FeasibilitySolution(float(self.t.value), point, status)
+        return FeasibilitySolution(_val(self.t), point, status)
 
 
 @dataclass(frozen=True)
@@ -249,6 +257,7 @@ class RateProgram:
             self.r_minus - P["two_r_cy_m"] * cp.inv_pos(chi3) >= s3,          # 2 tau3/(zeta m)
             zeta <= 1e6, h <= 1e6, g <= 1e6, q <= 1e6, chi3 <= 1e6,
         ]
+        goal: cp.Expression
         if objective == "decay-rate":
             goal = s3
         else:
@@ -284,14 +293,15 @@ class RateProgram:
         status = _solve(self.problem)
         if status == cp.INFEASIBLE:
             return None
-        s3 = float(self.s3.value)
+        s3 = _val(self.s3)
         if not s3 > 0:
             return None
-        zeta = float(self.zeta.value)
-        point = {"zeta": zeta, "beta": r * zeta, "chi1": float(self.g.value) / zeta,
-                 "chi2": float(self.h.value) / zeta, "chi3": float(self.chi3.value)}
+        zeta = _val(self.zeta)
+        point = {"zeta": zeta, "beta": r * zeta, "chi1": _val(self.g) / zeta,
+                 "chi2": _val(self.h) / zeta, "chi3": _val(self.chi3)}
         a = abs(r * zeta * p["T"] - 1)
-        point["chi4"] = float(self.q.value) / a if a > 1e-14 and self.q.value > 0 else 1.0
+        q = _val(self.q)
+        point["chi4"] = q / a if a > 1e-14 and q > 0 else 1.0
         value = s3 / (1 + varpi) if self.objective == "decay-rate" else zeta * s3
         return value, point
 

@@ -151,7 +151,7 @@ class Sweep2D:
 Progress = Callable[[int, int], None]
 
 
-def sweep_1d(plant: Plant, gains: Gains, param: str, values: Sequence[float], mode: str = "paper",
+def sweep_1d(plant: Plant, gains: Gains, param: str, values: Sequence[float] | np.ndarray, mode: str = "paper",
              progress: Progress | None = None) -> Sweep1D:
     """Certified verdict at each value of ``param`` and every boundary between them."""
     cset = condition_set(mode)
@@ -168,7 +168,7 @@ def sweep_1d(plant: Plant, gains: Gains, param: str, values: Sequence[float], mo
 
 
 def sweep_2d(plant: Plant, gains: Gains, params: tuple[str, str],
-             values: tuple[Sequence[float], Sequence[float]], mode: str = "paper",
+             values: tuple[Sequence[float] | np.ndarray, Sequence[float] | np.ndarray], mode: str = "paper",
              progress: Progress | None = None) -> Sweep2D:
     """Certified verdict on a grid of two parameters; boundaries along the first one."""
     if params[0] == params[1]:
