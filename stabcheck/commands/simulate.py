@@ -1,0 +1,149 @@
+"""``python -m stabcheck simulate``: run the closed loop (or the free string) and report its monitors.
+
+Exit status: 0 when the verdict is "ok", 1 when the run shows a problem (the
+constraint is left, a non-finite value appears, the input saturates most of the
+time, chatters or the controller states run away), 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any, Callable
+
+from ..cli import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from ..params import resolve_design
+
+HELP = "simulate the closed loop (or the free string, --free) by finite differences"
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr, shown only on a terminal and only after one second."""
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        self.label = label
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.monotonic()
+        self.shown = False
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled or time.monotonic() - self.start < 1.0:
+            return
+        width = 30
+        filled = int(round(width * min(1.0, fraction)))
+        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%")
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``simulate`` and ``converge``."""
+    sim_group = parser.add_argument_group("simulation (defaults: the paper's Section IV where it says)")
+    sim_group.add_argument("--omega-x", type=float, default=None, metavar="W",
+                           help="Nussbaum gain omega_x of (25) (default: the gains' omega_x, 1 for the paper)")
+    sim_group.add_argument("--x0", type=float, default=0.0, metavar="X", help="x(0) (default 0)")
+    sim_group.add_argument("--ub0", type=float, default=0.0, metavar="U", help="ub(0) (default 0)")
+    sim_group.add_argument("--t-end", type=float, default=20.0, metavar="T", help="horizon in s (default 20)")
+    sim_group.add_argument("--dt", type=float, default=1e-4, metavar="DT", help="time step (default 1e-4)")
+    sim_group.add_argument("--dz", type=float, default=0.05, metavar="DZ", help="grid spacing (default 0.05)")
+    sim_group.add_argument("--pddot", choices=("model", "difference"), default="model",
+                           help="how the controller obtains p_tt'(s,t) for (20): from the semi-discrete model "
+                                "(default) or a causal difference of p_t'(s,t)")
+    sim_group.add_argument("--controller-uses-d", action="store_true",
+                           help="let the model-based p_tt'(s,t) estimate use the true d(t)")
+    sim_group.add_argument("--no-disturbance", action="store_true", help="d(t) = 0 instead of 0.1 sin(2t)")
+
+
+def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
+    parser = subparsers.add_parser("simulate", parents=[common(with_mode=False)], help=HELP, description=HELP)
+    parser.add_argument("--free", action="store_true", help="u = 0: the string without control")
+    add_run_options(parser)
+    parser.add_argument("--store-every", type=int, default=10, metavar="K",
+                        help="store every K-th time level (default 10)")
+    parser.add_argument("--save", metavar="FILE.npz", default=None, help="save the trajectory")
+    parser.add_argument("--plots", metavar="DIR", default=None,
+                        help="write the paper's Figures 2-7 and x(t), N(x(t)) as PNG files (runs the free "
+                             "string too for Figures 2 and 4)")
+
+
+def design_from(args: argparse.Namespace) -> tuple[Any, Any]:
+    design, aux = resolve_design(args.gains, overrides_from(args))
+    if aux:
+        raise CommandError(f"the simulator does not use the auxiliary parameters {', '.join(sorted(aux))}")
+    return design.plant, design.gains
+
+
+def run_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    import sim
+
+    kwargs: dict[str, Any] = {"omega_x": args.omega_x, "x0": args.x0, "ub0": args.ub0, "t_end": args.t_end,
+                              "dt": args.dt, "dz": args.dz, "pddot_estimate": args.pddot,
+                              "controller_uses_d": args.controller_uses_d}
+    if args.no_disturbance:
+        kwargs["disturbance"] = sim.Disturbance.none()
+    return kwargs
+
+
+def run(args: argparse.Namespace) -> int:
+    import sim
+    from sim.monitors import compute_monitors
+
+    plant, gains = design_from(args)
+    kwargs = run_kwargs(args)
+    bar = ProgressBar("simulate", enabled=not args.quiet)
+    try:
+        traj = sim.simulate(plant, gains, free=args.free, store_every=args.store_every, progress=bar, **kwargs)
+    except (sim.SimulationError, sim.StabilityError, sim.GridError) as exc:
+        raise CommandError(str(exc)) from None
+    finally:
+        bar.close()
+    monitors = compute_monitors(traj)
+    extra: dict[str, Any] = {"parameters": traj.parameters}
+    if args.save:
+        extra["saved"] = str(traj.save_npz(args.save))
+    if args.plots:
+        from sim.plots import paper_figures
+
+        free_traj = traj if args.free else sim.simulate(plant, gains, free=True, store_every=args.store_every,
+                                                        **kwargs)
+        files = paper_figures(None if args.free else traj, free_traj, args.plots)
+        extra["plots"] = [str(f) for f in files]
+    if args.json:
+        out = monitors.to_dict()
+        out.update(extra)
+        print_json(out)
+    else:
+        print_table(monitors.to_dict(), traj.parameters, extra)
+    return EXIT_OK if monitors.verdict_code == "ok" else EXIT_FAIL
+
+
+def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, Any]) -> None:
+    mode = "free string (u = 0)" if params["free"] else "closed loop"
+    print(f"{mode}: t_end = {params['t_end']:g} s, dt = {params['dt']:g}, dz = {params['dz']:g}, "
+          f"omega_x = {params['omega_x']:g}, x0 = {params['x0']:g}, ub0 = {params['ub0']:g}, "
+          f"p_tt'(s,t) from {params['pddot_estimate']}")
+    rows = [
+        ("max |p(s,t)|", f"{mon['max_abs_boundary_deflection']:.6g}  (B = {mon['B']:g})"),
+        ("first breach of B", "none" if mon["first_breach_time"] is None else f"t = {mon['first_breach_time']:.6g} s"),
+        ("max |u|", f"{mon['max_abs_u']:.6g}  (uM = {mon['uM']:g})"),
+        ("max |ub|", f"{mon['max_abs_ub']:.6g}"),
+        ("x range", f"[{mon['x_min']:.6g}, {mon['x_max']:.6g}]"),
+        ("N(x) range", f"[{mon['N_min']:.6g}, {mon['N_max']:.6g}]"),
+        ("sign changes of u", f"{mon['u_sign_changes']} ({mon['sign_changes_per_second']:.3g} per s)"),
+        ("time saturated", f"{100 * mon['saturated_fraction']:.2f}%"),
+        ("finite", str(mon["finite"])),
+        ("t_end reached", f"{mon['t_end_reached']} (stopped at t = {mon['stop_time']:.6g} s: {mon['stop_reason']})"),
+    ]
+    for name, value in rows:
+        print(f"  {name:<20} {value}")
+    print(f"verdict: {mon['verdict']}")
+    if "saved" in extra:
+        print(f"saved: {extra['saved']}")
+    for path in extra.get("plots", []):
+        print(f"plot: {path}")

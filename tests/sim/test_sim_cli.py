@@ -1,0 +1,69 @@
+"""``python -m stabcheck simulate`` and ``converge``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from sim.monitors import JSON_KEYS
+from stabcheck.cli import main
+
+
+def run_json(capsys, *argv: str) -> tuple[int, dict]:
+    code = main(list(argv) + ["--json", "--quiet"])
+    out = capsys.readouterr().out
+    return code, json.loads(out)
+
+
+def test_simulate_json_has_the_monitor_keys(capsys) -> None:
+    code, out = run_json(capsys, "simulate", "--gains", "paper", "--t-end", "1")
+    assert tuple(out)[:len(JSON_KEYS)] == JSON_KEYS
+    assert out["t_end_reached"] is True and out["first_breach_time"] is None
+    assert out["parameters"]["t_end"] == 1.0
+    assert code == 1          # the controller states run away already in the first second
+
+
+def test_simulate_free_run_is_ok(capsys) -> None:
+    code, out = run_json(capsys, "simulate", "--free", "--t-end", "5")
+    assert code == 0 and out["verdict_code"] == "ok" and out["max_abs_u"] == 0.0
+
+
+def test_simulate_options_reach_the_run(capsys, tmp_path) -> None:
+    path = tmp_path / "r.npz"
+    code, out = run_json(capsys, "simulate", "--t-end", "0.5", "--omega-x", "1e-6", "--x0", "0.5", "--ub0", "0.1",
+                         "--dt", "5e-5", "--dz", "0.1", "--set", "k1=2", "--pddot", "difference", "--no-disturbance",
+                         "--save", str(path))
+    par = out["parameters"]
+    assert (par["omega_x"], par["x0"], par["ub0"], par["dt"], par["dz"]) == (1e-6, 0.5, 0.1, 5e-5, 0.1)
+    assert par["gains"]["k1"]["float"] == 2.0 and par["pddot_estimate"] == "difference"
+    assert par["disturbance"]["bound"] == 0.0
+    with np.load(path) as data:
+        assert data["p"].shape == (data["t"].size, 11)
+        assert data["ub"][0] == 0.1
+
+
+def test_simulate_refuses_unstable_step(capsys) -> None:
+    code = main(["simulate", "--dt", "0.01", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "stability limit" in err and "0.00709" in err
+
+
+def test_simulate_rejects_bad_initial_state(capsys) -> None:
+    code = main(["simulate", "--set", "B=0.1", "--quiet"])
+    assert code == 2 and "not below B" in capsys.readouterr().err
+
+
+def test_simulate_plots(capsys, tmp_path) -> None:
+    code, out = run_json(capsys, "simulate", "--t-end", "1", "--plots", str(tmp_path / "figs"))
+    names = sorted(p.split("/")[-1] for p in out["plots"])
+    assert names == sorted(["fig2_deflection_free.png", "fig3_deflection_controlled.png", "fig4_boundary_free.png",
+                            "fig5_boundary_controlled.png", "fig6_command_ub.png", "fig7_input_u.png",
+                            "nussbaum_N.png", "nussbaum_x.png"])
+    assert all((tmp_path / "figs" / n).stat().st_size > 1000 for n in names)
+
+
+def test_simulate_table_output(capsys) -> None:
+    code = main(["simulate", "--free", "--t-end", "1", "--quiet"])
+    out = capsys.readouterr().out
+    assert code == 0 and "verdict: free string" in out and "max |p(s,t)|" in out
