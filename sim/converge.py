@@ -1,0 +1,205 @@
+"""Convergence study of a run under refinement of dt and of dz (issue item 4(e)).
+
+Two ladders from the base (dt, dz): dt, dt/2, dt/4 at fixed dz, and dz, dz/2, dz/4
+at fixed dt.  Every run is sampled on the same instants (every ``sample_interval``
+seconds) and on the base grid's nodes (which every refined grid contains); for
+each observed quantity the study reports the maximum difference between
+successive runs of a ladder over the time they have in common, the ratio of
+successive differences and the observed order log2(ratio).
+
+Verdict (``converged``): every ladder's runs end the same way (same stop reason,
+stop times within ``time_tolerance``), and for each quantity the finest
+difference is at most ``rtol`` times the quantity's size on the finest run, and
+the differences shrink (ratio >= ``min_ratio``) unless they are already below
+``noise_floor`` times that size (accumulated round-off: with dt = 1e-4 the free
+string's time error is below it).  Otherwise the report says
+which quantity failed and why.  The monitors' verdicts of all runs are reported
+too, so a finding that does not depend on the resolution (e.g. "the constraint is
+left") can be told apart from trajectories that do not converge pointwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from stabcheck.params import Gains, Plant
+
+from .monitors import compute_monitors
+from .run import simulate
+from .trajectory import Trajectory
+
+__all__ = ["convergence_study", "ConvergenceReport", "Ladder", "QUANTITIES"]
+
+#: Quantities compared: the tip deflection, the input, the command, the Nussbaum state, the field.
+QUANTITIES = ("p_s", "u", "ub", "x", "p_field")
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """One refinement ladder (in dt or in dz): runs, differences, ratios, observed orders."""
+
+    parameter: str
+    values: tuple[float, ...]
+    runs: tuple[dict[str, Any], ...]
+    differences: dict[str, tuple[float, ...]]
+    scales: dict[str, float]
+    compared_until: tuple[float, ...]
+    problems: tuple[str, ...]
+
+    @property
+    def converged(self) -> bool:
+        return not self.problems
+
+    def ratios(self) -> dict[str, tuple[float | None, ...]]:
+        out: dict[str, tuple[float | None, ...]] = {}
+        for name, diffs in self.differences.items():
+            out[name] = tuple((diffs[i] / diffs[i + 1]) if diffs[i + 1] > 0 else None for i in range(len(diffs) - 1))
+        return out
+
+    def observed_orders(self) -> dict[str, tuple[float | None, ...]]:
+        return {name: tuple(math.log2(r) if r is not None and r > 0 else None for r in ratios)
+                for name, ratios in self.ratios().items()}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"parameter": self.parameter, "values": list(self.values), "converged": self.converged,
+                "differences": {k: list(v) for k, v in self.differences.items()},
+                "ratios": {k: list(v) for k, v in self.ratios().items()},
+                "observed_orders": {k: list(v) for k, v in self.observed_orders().items()},
+                "scales": self.scales, "compared_until": list(self.compared_until), "problems": list(self.problems),
+                "runs": list(self.runs)}
+
+
+@dataclass(frozen=True)
+class ConvergenceReport:
+    """The study's result; ``converged`` is True only when both ladders converge."""
+
+    converged: bool
+    time: Ladder
+    space: Ladder
+    verdicts_agree: bool
+    verdict_codes: tuple[str, ...]
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def summary(self) -> str:
+        if self.converged:
+            return ("CONVERGED: under dt -> dt/2 -> dt/4 and dz -> dz/2 -> dz/4 every compared quantity agrees "
+                    f"to rtol = {self.settings['rtol']:g} and the differences shrink")
+        lines = ["NOT CONVERGED:"] + [f"  {p}" for p in self.time.problems + self.space.problems]
+        if self.verdicts_agree:
+            lines.append(f"  (the monitors' verdict is the same in every run: {self.verdict_codes[0]})")
+        else:
+            lines.append(f"  (the monitors' verdicts differ between runs: {', '.join(self.verdict_codes)})")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"converged": self.converged, "summary": self.summary, "verdicts_agree": self.verdicts_agree,
+                "verdict_codes": list(self.verdict_codes), "settings": self.settings,
+                "time_refinement": self.time.to_dict(), "space_refinement": self.space.to_dict()}
+
+
+def _run_summary(traj: Trajectory) -> dict[str, Any]:
+    mon = compute_monitors(traj).to_dict()
+    keep = ("verdict_code", "stop_reason", "stop_time", "max_abs_boundary_deflection", "first_breach_time",
+            "max_abs_u", "max_abs_ub", "x_min", "x_max", "u_sign_changes", "saturated_fraction")
+    out = {k: mon[k] for k in keep}
+    out.update({"dt": traj.parameters["dt"], "dz": traj.parameters["dz"]})
+    return out
+
+
+def _sample(traj: Trajectory, name: str, base_nodes: int) -> np.ndarray:
+    if name == "p_field":
+        step = (traj.z.size - 1) // (base_nodes - 1)
+        return traj.p[:, ::step]
+    return traj.signals[name]
+
+
+def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], base_nodes: int,
+            sample_interval: float, rtol: float, min_ratio: float, time_tolerance: float,
+            noise_floor: float) -> Ladder:
+    runs = tuple(_run_summary(t) for t in trajs)
+    problems: list[str] = []
+    differences: dict[str, list[float]] = {q: [] for q in QUANTITIES}
+    until: list[float] = []
+    for a, b in zip(trajs[:-1], trajs[1:]):
+        if a.stop_reason != b.stop_reason:
+            problems.append(f"{parameter} ladder: runs end differently ({a.stop_reason} at t = {a.stop_time:.6g} s "
+                            f"vs {b.stop_reason} at t = {b.stop_time:.6g} s)")
+        elif abs(a.stop_time - b.stop_time) > time_tolerance:
+            problems.append(f"{parameter} ladder: stop times differ: {a.stop_time:.6g} s vs {b.stop_time:.6g} s")
+        k = min(a.t.size, b.t.size)
+        # compare the instants both runs stored on the common sampling grid
+        ka = int(np.searchsorted(a.t, a.t[k - 1] + 1e-12))
+        common = min(ka, k)
+        until.append(float(a.t[common - 1]) if common else 0.0)
+        for q in QUANTITIES:
+            xa = _sample(a, q, base_nodes)[:common]
+            xb = _sample(b, q, base_nodes)[:common]
+            differences[q].append(float(np.abs(xa - xb).max()) if common else float("nan"))
+    finest = trajs[-1]
+    scales = {q: float(np.abs(_sample(finest, q, base_nodes)).max(initial=0.0)) for q in QUANTITIES}
+    for q in QUANTITIES:
+        diffs = differences[q]
+        scale = scales[q]
+        if scale == 0.0:
+            continue
+        if not math.isfinite(diffs[-1]) or diffs[-1] > rtol * scale:
+            problems.append(f"{parameter} ladder: {q} differs by {diffs[-1]:.3g} between the two finest runs, "
+                            f"more than rtol = {rtol:g} of its size {scale:.3g}")
+        elif (len(diffs) > 1 and diffs[-1] > 0 and diffs[-2] / diffs[-1] < min_ratio
+              and diffs[-2] > noise_floor * scale):
+            problems.append(f"{parameter} ladder: {q} differences do not shrink ({diffs[-2]:.3g} then {diffs[-1]:.3g})")
+    return Ladder(parameter, values, runs, {q: tuple(v) for q, v in differences.items()}, scales, tuple(until),
+                  tuple(problems))
+
+
+def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float = 0.05, levels: int = 3,
+                      t_end: float = 20.0, sample_interval: float = 0.01, rtol: float = 1e-2,
+                      min_ratio: float = 1.5, time_tolerance: float | None = None, noise_floor: float = 1e-6,
+                      progress: Callable[[float], None] | None = None, **run_kwargs: Any) -> ConvergenceReport:
+    """Run the two ladders (``levels`` runs each, halving dt, then dz) and compare them.
+
+    ``run_kwargs`` go to :func:`sim.simulate` (free, p0, disturbance, omega_x, x0, ub0, ...).
+    ``sample_interval`` must be a multiple of the base dt.  ``time_tolerance`` for stop
+    times defaults to 10 base steps.  Differences below ``noise_floor`` times a quantity's
+    size are at the level of accumulated round-off: they need not shrink.
+    """
+    if levels < 2:
+        raise ValueError("a convergence study needs at least 2 levels")
+    per = sample_interval / dt
+    if abs(per - round(per)) > 1e-9 * per or round(per) < 1:
+        raise ValueError(f"sample_interval = {sample_interval:g} must be a multiple of dt = {dt:g}")
+    tol = 10 * dt if time_tolerance is None else time_tolerance
+    base_nodes = int(round(float(plant.s) / dz)) + 1
+    cache: dict[tuple[float, float], Trajectory] = {}
+    jobs = [(dt / 2**i, dz) for i in range(levels)] + [(dt, dz / 2**i) for i in range(1, levels)]
+    done = 0
+
+    def get(step: float, spacing: float) -> Trajectory:
+        nonlocal done
+        key = (step, spacing)
+        if key not in cache:
+            every = int(round(sample_interval / step))
+            cache[key] = simulate(plant, gains, dt=step, dz=spacing, t_end=t_end, store_every=every, **run_kwargs)
+            done += 1
+            if progress is not None:
+                progress(done / len(jobs))
+        return cache[key]
+
+    time_trajs = [get(step, spacing) for step, spacing in jobs[:levels]]
+    space_trajs = [time_trajs[0]] + [get(step, spacing) for step, spacing in jobs[levels:]]
+    time_ladder = _ladder("dt", tuple(j[0] for j in jobs[:levels]), time_trajs, base_nodes, sample_interval, rtol,
+                          min_ratio, tol, noise_floor)
+    space_ladder = _ladder("dz", tuple([dz] + [j[1] for j in jobs[levels:]]), space_trajs, base_nodes,
+                           sample_interval, rtol, min_ratio, tol, noise_floor)
+    codes = tuple(r["verdict_code"] for r in time_ladder.runs + space_ladder.runs[1:])
+    settings = {"dt": dt, "dz": dz, "levels": levels, "t_end": t_end, "sample_interval": sample_interval,
+                "rtol": rtol, "min_ratio": min_ratio, "time_tolerance": tol, "noise_floor": noise_floor,
+                "run_options": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))
+                                for k, v in run_kwargs.items()}}
+    return ConvergenceReport(time_ladder.converged and space_ladder.converged, time_ladder, space_ladder,
+                             len(set(codes)) == 1, codes, settings)
