@@ -1,0 +1,93 @@
+"""Figures of a :class:`stabcheck.validate.ValidationResult` (matplotlib, Agg backend).
+
+Consumes the result object only: max_z |p(z,t)| against the (61) envelope, H(t)
+against (55)/(56), |p(s,t)| against B, and the relative margins over time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_validation", "FIGURES"]
+
+#: file names written by :func:`plot_validation`
+FIGURES = ("bound61.png", "lyapunov55.png", "constraint.png", "margins.png")
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_validation(result: Any, directory: str | Path) -> list[Path]:
+    """Write the figures of ``result`` to ``directory``; returns the paths written."""
+    plt = _pyplot()
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    s = result.series
+    t = s["t"]
+    B = float(result.design.gains.B)
+    title = f"mode {result.mode}" + ("" if result.choice.valid else " (no valid constants)")
+    written: list[Path] = []
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, s["max_abs_p"], label="max$_z$ |p(z,t)|")
+    if "bound61" in s:
+        ax.plot(t, s["bound61"], label="(61) with rho(t) of (56)")
+        ax.plot(t, s["bound60"], "--", label="(60): sqrt(2s H/(zeta sigma1 T))")
+        ax.set_yscale("log")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("[m]")
+    ax.set_title(f"deflection against the bound (61), {title}")
+    ax.legend()
+    written.append(_save(fig, out / FIGURES[0], plt))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if "H" in s:
+        ax.plot(t, s["H"], label="H(t) (31)")
+        ax.plot(t, s["rhs55"], "--", label="right-hand side of (55)")
+        ax.plot(t, s["rhs56"], ":", label="right-hand side of (56)")
+        ax.set_yscale("symlog", linthresh=1e-3)
+        ax.legend()
+    else:
+        ax.text(0.5, 0.5, "no valid auxiliary point:\nH and (55) are undefined", ha="center", va="center",
+                transform=ax.transAxes)
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"Lyapunov functional against (55), {title}")
+    written.append(_save(fig, out / FIGURES[1], plt))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, s["abs_tip"], label="|p(s,t)|")
+    ax.axhline(B, color="k", linestyle="--", label="B")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("[m]")
+    ax.set_title(f"output constraint, {title}")
+    ax.legend()
+    written.append(_save(fig, out / FIGURES[2], plt))
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for key, values in s.items():
+        if key.startswith("margin:"):
+            n = min(len(values), len(t))
+            ax.plot(t[-n:], np.clip(values[-n:], -1.0, 1.0), label=key.split(":", 1)[1], lw=0.8)
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("relative margin (clipped to [-1, 1])")
+    ax.set_title(f"margins over time (< 0: violated), {title}")
+    ax.legend(fontsize=7, ncol=2)
+    written.append(_save(fig, out / FIGURES[3], plt))
+    return written
+
+
+def _save(fig: Any, path: Path, plt: Any) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
