@@ -53,7 +53,7 @@ __all__ = ["HOLDS", "VIOLATED", "COUNTEREXAMPLE", "ARTEFACT", "NOT_APPLICABLE", 
            "lyapunov_functional", "lyapunov_from_fields", "time_derivative", "nussbaum_term",
            "discounted_integral", "PointChoice", "choose_point", "Check", "ValidationResult",
            "validate_trajectory", "RunSettings", "simulate_case", "classify_refinement", "validate_case",
-           "refine_result", "simulate_cases", "validate_many"]
+           "refine_result", "convergence_evidence", "simulate_cases", "validate_many"]
 
 Array = NDArray[np.float64]
 
@@ -652,15 +652,39 @@ def refine_result(result: ValidationResult, fine: ValidationResult, settings: Ru
 
 
 def validate_case(design: Design, choice: PointChoice, case: Any, settings: RunSettings,
-                  refine: bool = True) -> ValidationResult:
-    """Simulate ``case``, make every check, and refine any violation (dt and dz halved)."""
+                  refine: bool = True, convergence: bool = True) -> ValidationResult:
+    """Simulate ``case``, make every check, and refine any violation (dt and dz halved).
+
+    With ``convergence`` a violation also gets the simulator's convergence study of the run
+    (``refinement["convergence"]``): the verdict is the refinement's, the study is evidence.
+    """
     traj = simulate_case(design, case, settings)
     result = replace(validate_trajectory(traj, design, choice), case=case.to_dict())
     if refine and any(c.verdict == VIOLATED for c in result.checks):
         fine_traj = simulate_case(design, case, settings.refined())
         fine = validate_trajectory(fine_traj, design, choice)
         result = refine_result(result, fine, settings)
+        if convergence:
+            result = replace(result, refinement={**(result.refinement or {}),
+                                                 "convergence": convergence_evidence(design, case, settings)})
     return result
+
+
+def convergence_evidence(design: Design, case: Any, settings: RunSettings) -> dict[str, Any]:
+    """:func:`sim.converge.convergence_study` of the case (dt and dz ladders of two levels each).
+
+    Evidence beside the verdict: whether the trajectory itself converges under refinement.
+    """
+    from sim.converge import convergence_study
+
+    inputs = case.simulator_inputs(design.plant, design.gains, settings.t_end)
+    interval = settings.dt * settings.store_every
+    report = convergence_study(design.plant, design.gains, dt=settings.dt, dz=settings.dz, levels=2,
+                               t_end=settings.t_end, sample_interval=interval, omega_x=settings.omega_x,
+                               controller_uses_d=settings.controller_uses_d,
+                               pddot_estimate=settings.pddot_estimate, **inputs)
+    return {"converged": report.converged, "summary": report.summary,
+            "verdict_codes": list(report.verdict_codes)}
 
 
 def validate_many(design: Design, choice: PointChoice, cases: Sequence[Any], settings: RunSettings,

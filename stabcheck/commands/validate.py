@@ -50,7 +50,9 @@ def register(sub: Any, common_parser: Any) -> None:
                      help="store every K-th level; H' is differenced over K dt (default 10)")
     sim.add_argument("--controller-uses-d", action="store_true",
                      help="let the controller's p_tt'(s,t) estimate use the true d(t)")
-    sim.add_argument("--pddot-estimate", choices=("model", "difference"), default="model",
+    sim.add_argument("--no-disturbance", action="store_true",
+                     help="d(t) = 0 instead of the paper's 0.1 sin(2t) (for the default case)")
+    sim.add_argument("--pddot", "--pddot-estimate", dest="pddot_estimate", choices=("model", "difference"), default="model",
                      help="how the controller obtains p_tt'(s,t) in (20) (default model)")
     val = parser.add_argument_group("validation")
     val.add_argument("--point", metavar="zeta=..,beta=..,chi1=..,...",
@@ -91,6 +93,14 @@ def _parse_point(text: str) -> dict[str, Any]:
     return point
 
 
+def _looks_like_vector(text: str) -> bool:
+    try:
+        [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        return False
+    return True
+
+
 def _load_case(text: str, margin: float, velocity_scale: float) -> Any:
     from ..strategies import Case
 
@@ -101,7 +111,7 @@ def _load_case(text: str, margin: float, velocity_scale: float) -> Any:
             data = json.loads(stripped)
         except json.JSONDecodeError as exc:
             raise ParameterError(f"--replay: not valid JSON: {exc}") from None
-    elif Path(stripped).is_file():
+    elif not _looks_like_vector(stripped) and Path(stripped).is_file():
         try:
             data = json.loads(Path(stripped).read_text())
         except json.JSONDecodeError as exc:
@@ -147,7 +157,7 @@ def _replay_prefix(args: argparse.Namespace) -> str:
     if args.controller_uses_d:
         parts.append("--controller-uses-d")
     if args.pddot_estimate != "model":
-        parts += ["--pddot-estimate", args.pddot_estimate]
+        parts += ["--pddot", args.pddot_estimate]
     return " ".join(shlex.quote(p) for p in parts)
 
 
@@ -182,7 +192,7 @@ def run(args: argparse.Namespace) -> int:
         progress = Progress("search", enabled=not args.quiet)
         found = falsify(design, choice, settings, args.search, optimiser=args.optimiser, seed=args.seed,
                         margin=args.margin, velocity_scale=args.velocity_scale, replay_prefix=prefix,
-                        progress=lambda done, total: progress.update(done, total))
+                        progress=progress)
         result = replace(found.validation, worst_case=found.to_dict(), replay=found.replay_command)
     elif args.examples is not None:
         return _run_examples(args, design, choice, settings)
@@ -191,10 +201,13 @@ def run(args: argparse.Namespace) -> int:
             case = _load_case(args.replay, args.margin, args.velocity_scale)
         else:
             case = replace(paper_case(), x0=float(args.x0), ub0_fraction=float(args.ub0) / float(design.gains.uM))
+            if args.no_disturbance:
+                case = replace(case, disturbance=replace(case.disturbance, level=0.0))
         result = validate_case(design, choice, case, settings, refine=not args.no_refine)
         if args.replay is None:
             result = replace(result, replay=prefix + (f" --x0 {args.x0!r}" if args.x0 else "")
-                             + (f" --ub0 {args.ub0!r}" if args.ub0 else ""))
+                             + (f" --ub0 {args.ub0!r}" if args.ub0 else "")
+                             + (" --no-disturbance" if args.no_disturbance else ""))
     if args.plot:
         from ..validation_plots import plot_validation
 
@@ -269,6 +282,10 @@ def render(result: Any) -> str:
                      f"(t -> oo with rho = rho0 and no H(0): {b['ultimate']:.6g} m)")
     for note in result.notes:
         lines.append(f"note: {note}")
+    conv = (result.refinement or {}).get("convergence")
+    if conv:
+        lines.append("simulator's convergence study of this run (dt and dz ladders, 2 levels): "
+                     + conv["summary"].replace("\n", "\n  "))
     if result.worst_case is not None:
         w = result.worst_case
         lines.append("")
@@ -295,7 +312,7 @@ def _run_examples(args: argparse.Namespace, design: Design, choice: Any, setting
     cases = draw_cases(args.examples, args.profile, margin=args.margin, velocity_scale=args.velocity_scale)
     progress = Progress("examples", enabled=not args.quiet)
     results = validate_many(design, choice, cases, settings,
-                            progress=lambda done, total: progress.update(done, total))
+                            progress=progress)
     names = [c.name for c in results[0].checks]
     summary = []
     for name in names:
