@@ -157,7 +157,8 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
     Each level's record (p^k, v^k, SIGNALS) is written to row counters[0] of the
     outputs when k is a multiple of ``store_every``; a run that stops, and the
     last level when ``final``, always leaves its last good record stored.
-    counters = [records stored, event level, last stored level].
+    counters = [records stored, event level, last stored level].  ``scratch``
+    (:func:`scratch_size`) carries the previous level's velocity and record between calls.
     Returns STATUS_OK, STATUS_BARRIER (|p(s,t^k)| >= B: the control law is
     undefined there) or STATUS_NONFINITE (record k not finite).
     """
@@ -173,22 +174,45 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
     mass_tip = M + 0.5 * m * dz
     damp_tip = 0.5 * c * dz
     dt2 = dt * dt
+    inv_dz = 1.0 / dz
+    inv_dz2 = inv_dz * inv_dz
+    inv_2dz = 0.5 * inv_dz
+    inv_2dt = 0.5 / dt
+    inv_m = 1.0 / m
+    inv_mass_tip = 1.0 / mass_tip
     inv_int = 1.0 / (m + 0.5 * c * dt)
-    coef_int = m - 0.5 * c * dt
+    # interior update p+ = a_side (p_{i+1} + p_{i-1}) + a_mid p_i - a_prev p-_i  (+ dt^2 f_i inv_int)
+    a_side = dt2 * T * inv_dz2 * inv_int
+    a_mid = (2.0 * m - 2.0 * dt2 * T * inv_dz2) * inv_int
+    a_prev = (m - 0.5 * c * dt) * inv_int
+    src_coef = dt2 * inv_int
     inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
     coef_tip = mass_tip - 0.5 * damp_tip * dt
     has_src = src_space.shape[0] > 0
-    p_next = scratch[0:n + 1]
-    v = scratch[n + 1:2 * n + 2]
-    prev_p = scratch[2 * n + 2:3 * n + 3]
-    prev_v = scratch[3 * n + 3:4 * n + 4]
-    rec = scratch[4 * n + 4:4 * n + 4 + N_SIGNALS]
-    prev_rec = scratch[4 * n + 4 + N_SIGNALS:4 * n + 4 + 2 * N_SIGNALS]
+    # work buffers: three rotating levels, two velocity and two record buffers
+    w0 = scratch[0:n + 1]
+    w1 = scratch[n + 1:2 * n + 2]
+    w2 = scratch[2 * n + 2:3 * n + 3]
+    vb0 = scratch[3 * n + 3:4 * n + 4]
+    vb1 = scratch[4 * n + 4:5 * n + 5]
+    rb0 = scratch[5 * n + 5:5 * n + 5 + N_SIGNALS]
+    rb1 = scratch[5 * n + 5 + N_SIGNALS:5 * n + 5 + 2 * N_SIGNALS]
+    for i in range(n + 1):
+        w0[i] = p_prev[i]
+        w1[i] = p_curr[i]
+    pm = w0      # p^{k-1}
+    pc = w1      # p^k
+    pn = w2      # p^{k+1}
+    v = vb1      # v^k (being computed)
+    v_prev = vb0  # v^{k-1} (kept from the previous call in vb0)
+    rec = rb1
+    rec_prev = rb0
     have_prev_rec = k_start > 0
     prev_stored = counters[2] == k_start - 1
     status = STATUS_OK
+    parity = 0
     for k in range(k_start, k_stop):
-        if not free and not abs(p_curr[n]) < B:
+        if not free and not abs(pc[n]) < B:
             status = STATUS_BARRIER
             counters[1] = k
             break
@@ -197,43 +221,42 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
         u = 0.0 if free else uM * math.tanh(ub / uM)
         dk = d_arr[k]
         # string: p^{k+1}
-        p_next[0] = 0.0
+        pn[0] = 0.0
         total = 0.0
         for i in range(1, n):
-            lap = (p_curr[i + 1] - 2.0 * p_curr[i] + p_curr[i - 1]) / (dz * dz)
-            rhs = T * lap
+            val = a_side * (pc[i + 1] + pc[i - 1]) + a_mid * pc[i] - a_prev * pm[i]
             if has_src:
-                rhs += _source(src_space, src_time, i, k)
-            p_next[i] = (dt2 * rhs + 2.0 * m * p_curr[i] - coef_int * p_prev[i]) * inv_int
-            total += p_next[i]
-        force = u + dk - T * (p_curr[n] - p_curr[n - 1]) / dz
+                val += src_coef * _source(src_space, src_time, i, k)
+            pn[i] = val
+            total += val
+        force = u + dk - T * (pc[n] - pc[n - 1]) * inv_dz
         if has_src:
             force += 0.5 * dz * _source(src_space, src_time, n, k)
-        p_next[n] = (dt2 * force + 2.0 * mass_tip * p_curr[n] - coef_tip * p_prev[n]) * inv_tip
-        total += p_next[n]
+        pn[n] = (dt2 * force + 2.0 * mass_tip * pc[n] - coef_tip * pm[n]) * inv_tip
+        total += pn[n]
         for i in range(n + 1):
-            v[i] = (p_next[i] - p_prev[i]) / (2.0 * dt)
-        y1 = p_curr[n]
+            v[i] = (pn[i] - pm[i]) * inv_2dt
+        y1 = pc[n]
         y2 = v[n]
-        w = (3.0 * p_curr[n] - 4.0 * p_curr[n - 1] + p_curr[n - 2]) / (2.0 * dz)
-        wd = (3.0 * v[n] - 4.0 * v[n - 1] + v[n - 2]) / (2.0 * dz)
+        w = (3.0 * pc[n] - 4.0 * pc[n - 1] + pc[n - 2]) * inv_2dz
+        wd = (3.0 * v[n] - 4.0 * v[n - 1] + v[n - 2]) * inv_2dz
         # model accelerations of the last three nodes (semi-discrete (1) and (3))
         i = n - 2
-        acc0 = (T * (p_curr[i + 1] - 2.0 * p_curr[i] + p_curr[i - 1]) / (dz * dz) - c * v[i])
+        acc0 = T * (pc[i + 1] - 2.0 * pc[i] + pc[i - 1]) * inv_dz2 - c * v[i]
         i = n - 1
-        acc1 = (T * (p_curr[i + 1] - 2.0 * p_curr[i] + p_curr[i - 1]) / (dz * dz) - c * v[i])
+        acc1 = T * (pc[i + 1] - 2.0 * pc[i] + pc[i - 1]) * inv_dz2 - c * v[i]
         if has_src:
             acc0 += _source(src_space, src_time, n - 2, k)
             acc1 += _source(src_space, src_time, n - 1, k)
-        acc0 /= m
-        acc1 /= m
-        f_tip = u - T * (p_curr[n] - p_curr[n - 1]) / dz - damp_tip * v[n]
+        acc0 *= inv_m
+        acc1 *= inv_m
+        f_tip = u - T * (pc[n] - pc[n - 1]) * inv_dz - damp_tip * v[n]
         if uses_d:
             f_tip += dk
         if has_src:
             f_tip += 0.5 * dz * _source(src_space, src_time, n, k)
-        acc2 = f_tip / mass_tip
-        wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) / (2.0 * dz)
+        acc2 = f_tip * inv_mass_tip
+        wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) * inv_2dz
         if pddot_mode == DIFFERENCE and ctrl[5] > 0.5:
             wdd = (wd - ctrl[4]) / dt
         else:
@@ -244,11 +267,11 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
         rec[3] = wd
         rec[4] = wdd
         rec[5] = dk
+        ubdot = 0.0
+        xdot = 0.0
         if free:
             for j in range(6, N_SIGNALS):
                 rec[j] = 0.0
-            ubdot = 0.0
-            xdot = 0.0
         else:
             rec[6] = ub
             rec[7] = x
@@ -268,7 +291,7 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
         if k % store_every == 0:
             r = counters[0]
             for i in range(n + 1):
-                p_out[r, i] = p_curr[i]
+                p_out[r, i] = pc[i]
                 v_out[r, i] = v[i]
             for j in range(N_SIGNALS):
                 sig_out[r, j] = rec[j]
@@ -278,11 +301,6 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             prev_stored = True
         else:
             prev_stored = False
-        for i in range(n + 1):
-            prev_p[i] = p_curr[i]
-            prev_v[i] = v[i]
-        for j in range(N_SIGNALS):
-            prev_rec[j] = rec[j]
         have_prev_rec = True
         # controller states: Adams-Bashforth 2 (Euler on the first step)
         if not free:
@@ -296,20 +314,39 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             ctrl[3] = xdot
             ctrl[4] = wd
             ctrl[5] = 1.0
-        for i in range(n + 1):
-            p_prev[i] = p_curr[i]
-            p_curr[i] = p_next[i]
+        # rotate: (p^{k-1}, p^k, p^{k+1}) <- (p^k, p^{k+1}, p^{k-1}); v and record buffers swap
+        tmp = pm
+        pm = pc
+        pc = pn
+        pn = tmp
+        tmp = v_prev
+        v_prev = v
+        v = tmp
+        tmp = rec_prev
+        rec_prev = rec
+        rec = tmp
+        parity = 1 - parity
+    # here (pm, v_prev, rec_prev) is the last good record, (pm, pc) the state
     if (status != STATUS_OK or final) and have_prev_rec and not prev_stored:
         r = counters[0]
         for i in range(n + 1):
-            p_out[r, i] = prev_p[i]
-            v_out[r, i] = prev_v[i]
+            p_out[r, i] = pm[i]
+            v_out[r, i] = v_prev[i]
         for j in range(N_SIGNALS):
-            sig_out[r, j] = prev_rec[j]
+            sig_out[r, j] = rec_prev[j]
         last = counters[1] - 1 if status != STATUS_OK else k_stop - 1
         step_out[r] = last
         counters[0] = r + 1
         counters[2] = last
+    for i in range(n + 1):
+        p_prev[i] = pm[i]
+        p_curr[i] = pc[i]
+    # keep the previous level's velocity and record in their fixed slots for the next call
+    if parity == 1:
+        for i in range(n + 1):
+            vb0[i] = v_prev[i]
+        for j in range(N_SIGNALS):
+            rb0[j] = rec_prev[j]
     return status
 
 
@@ -337,7 +374,7 @@ def advance_many(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl:
 
 def scratch_size(n: int) -> int:
     """Length of the work array :func:`advance` needs for a grid of n cells."""
-    return 4 * (n + 1) + 2 * N_SIGNALS
+    return 5 * (n + 1) + 2 * N_SIGNALS
 
 
 def initial_previous_level(p0: NDArray[np.float64], v0: NDArray[np.float64], a0: NDArray[np.float64],

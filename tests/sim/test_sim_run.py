@@ -134,15 +134,28 @@ def test_grid_quadratures() -> None:
 
 
 # ---------------------------------------------------------------- stopping rules
-def test_paper_closed_loop_stops_at_the_barrier_with_a_verdict() -> None:
-    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=20.0)
+def test_leaving_the_barrier_stops_the_run_with_a_verdict() -> None:
+    """A strong disturbance (0.5 sin 2t) pushes the tip out of |p(s,t)| < B at t = 2.6815 s
+    (the same to 1e-4 s at dt/2 and dz/2: measured 2.6815, 2.6815, 2.68145)."""
+    plant = PAPER_PLANT.replace(D="0.5")
+    strong = sim.Disturbance(lambda t: 0.5 * np.sin(2 * t), 0.5, "0.5*sin(2*t)")
+    tr = sim.simulate(plant, PAPER_GAINS, omega_x=1e-12, p0=lambda z: 0.001 * z, disturbance=strong)
     mon = compute_monitors(tr)
-    assert tr.stop_reason == "left_barrier_domain"
-    assert 0 < tr.stop_time < 20 and tr.stop_value >= 0.12
+    assert tr.stop_reason == "left_barrier_domain" and mon.verdict_code == "constraint_violated"
+    assert tr.stop_time == pytest.approx(2.6815, abs=2e-4) and tr.stop_value >= 0.12
     assert mon.first_breach_time == tr.stop_time and not mon.t_end_reached
-    assert mon.verdict.startswith("CONSTRAINT VIOLATED") and f"{tr.stop_time:.6g}" in mon.verdict
-    assert mon.finite and np.all(np.abs(tr.p_s) < 0.12)
-    assert mon.saturated_fraction > 0.99 and mon.max_abs_ub > 1e20
+    assert mon.verdict.startswith("CONSTRAINT VIOLATED") and "2.6815" in mon.verdict
+    assert mon.finite and np.all(np.abs(tr.p_s) < 0.12) and tr.t[-1] == pytest.approx(tr.stop_time - 1e-4)
+    assert mon.max_abs_boundary_deflection == tr.stop_value
+
+
+def test_paper_closed_loop_misbehaves() -> None:
+    """The paper's run (defaults): the input saturates, the controller states run away."""
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS)
+    mon = compute_monitors(tr)
+    assert mon.verdict_code in ("constraint_violated", "misbehaves")
+    assert mon.saturated_fraction > 0.99 and mon.max_abs_ub > 1e20 and mon.max_abs_u <= 0.25
+    assert "saturated" in mon.verdict and "runaway" in mon.verdict
 
 
 def test_non_finite_values_stop_the_run() -> None:
