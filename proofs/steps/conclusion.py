@@ -1,0 +1,338 @@
+"""Steps (52)-(61) and Theorem 1: from (43) to the bound (61).
+
+(52)-(54) are certified inequalities in the scalars of :mod:`proofs.symbols`,
+with the decay rates tau1..tau4, sigma3 as positive symbols and sigma3 <= each
+rate encoded by a substitution.  (55)-(56) are the comparison lemma and the
+definition of rho; (57)-(59) are tanh facts; (60)-(61) chain Lemma 2 with (36).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import sympy as sp
+
+from ..core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, certify, is_zero, square
+from ..lemmas import LEMMA2_POINTWISE, LOG_BOUND, NONNEGATIVE_H, cosh_facts_ok
+from ..symbols import Hb_of, Id2, Ip2, L, M, Pds, Ps, Q, T, X, dd, k4, m, s, v1, v2, v3, zeta
+from .conditions import ASSUMPTION1
+
+tau1, tau2, tau3, tau4, sigma3, rho0, sigma = sp.symbols("tau1 tau2 tau3 tau4 sigma3 rho0 sigma",
+                                                         positive=True)
+c44, c45, c46 = sp.symbols("c44 c45 c46", nonnegative=True)
+_e = sp.symbols("e1:6", nonnegative=True)
+LOG_NONNEG = Fact("ln(B^2/(B^2-v1^2)) >= 0", "the barrier term is nonnegative", "(10)")
+FACT36 = Fact("(36)", "sigma1 (Ha + Hb) <= H <= sigma2 (Ha + Hb)", "(36)")
+FACT56 = Fact("(56)", "H(t) <= H(0) e^{-sigma t} + rho/sigma", "(56)")
+
+
+def lhs_52() -> sp.Expr:
+    """(43) written with the condition quantities (see :mod:`.conditions`)."""
+    return (-c44 * v2 ** 2 / Q - c45 * Pds ** 2 / Q - tau2 * Ip2 - tau4 * v2 ** 2 - k4 * v3 ** 2
+            - tau3 * Id2 - tau1 * v1 ** 2 / Q - c46 * Q * Ps ** 2 + X + dd ** 2)
+
+
+def rhs_52(log_term: sp.Expr = L) -> sp.Expr:
+    return -tau1 * log_term - tau2 * Ip2 - tau3 * Id2 + rho0 - tau4 * v2 ** 2 - k4 * v3 ** 2 + X
+
+
+def claim_52(log_term: sp.Expr = L) -> Claim:
+    terms = (Term(tau1, v1 ** 2 / Q - L, LOG_BOUND), Term(c44 / Q, square(v2), SQUARE),
+             Term(c45 / Q, square(Pds), SQUARE), Term(c46 * Q, square(Ps), SQUARE),
+             Term(1, rho0 - dd ** 2, ASSUMPTION1))
+    return Claim("(52)", "inequality", lhs_52(), rhs_52(log_term), terms)
+
+
+def _ha() -> sp.Expr:
+    return L / 2 + M * v2 ** 2 / 2 + M * v3 ** 2 / 2
+
+
+#: sigma3 = min(2 tau1, 2 tau4/M, 2 k4/M, 2 tau2/(zeta T), 2 tau3/(zeta m)) <= each rate
+MIN_SUBS = {tau1: sigma3 / 2 + _e[0], tau4: M * (sigma3 + _e[1]) / 2, k4: M * (sigma3 + _e[2]) / 2,
+            tau2: zeta * T * (sigma3 + _e[3]) / 2, tau3: zeta * m * (sigma3 + _e[4]) / 2}
+
+
+def claim_53(rates: tuple[sp.Expr, ...] | None = None) -> Claim:
+    """(53) with sigma3 = min of the five rates (default: as printed)."""
+    r = rates or (2 * tau1, 2 * tau4 / M, 2 * k4 / M, 2 * tau2 / (zeta * T), 2 * tau3 / (zeta * m))
+    terms = (Term((r[0] - sigma3) / 2, L, LOG_NONNEG), Term((r[1] - sigma3) * M / 2, square(v2), SQUARE),
+             Term((r[2] - sigma3) * M / 2, square(v3), SQUARE),
+             Term((r[3] - sigma3) * zeta * T / 2, Ip2, INTEGRAL_SQUARE),
+             Term((r[4] - sigma3) * zeta * m / 2, Id2, INTEGRAL_SQUARE))
+    return Claim("(53)", "inequality", rhs_52(), -sigma3 * (_ha() + Hb_of()) + X + rho0, terms, MIN_SUBS)
+
+
+def claim_54() -> Claim:
+    Ha, Hb, H = sp.symbols("H_a H_b H", nonnegative=True)
+    sigma2 = sp.symbols("sigma2", positive=True)
+    return Claim("(54)", "inequality", -sigma3 * (Ha + Hb) + X + rho0, -sigma3 / sigma2 * H + X + rho0,
+                 (Term(sigma3 / sigma2, sigma2 * (Ha + Hb) - H, FACT36),))
+
+
+def claims() -> dict[str, Claim]:
+    return {"(52)": claim_52(), "(53)": claim_53(), "(54)": claim_54()}
+
+
+# --- (55)-(56): the comparison lemma and rho -----------------------------------------
+
+def comparison_ok() -> dict[str, bool]:
+    """(55): (H e^{sigma t})' = (Hdot + sigma H) e^{sigma t}; int_0^t rho0 e^{sigma tau}; rearrangement."""
+    t, tau = sp.symbols("t tau", nonnegative=True)
+    H = sp.Function("H")(t)
+    J, H0 = sp.symbols("J H_0", real=True)
+    ox = sp.symbols("omega_x", positive=True)
+    product = is_zero(sp.diff(H * sp.exp(sigma * t), t) - (sp.diff(H, t) + sigma * H) * sp.exp(sigma * t))
+    integral = is_zero(sp.integrate(rho0 * sp.exp(sigma * tau), (tau, 0, t)) - rho0 * (sp.exp(sigma * t) - 1) / sigma)
+    integrated = sp.exp(-sigma * t) * (H0 + J / ox + rho0 * (sp.exp(sigma * t) - 1) / sigma)
+    printed = H0 * sp.exp(-sigma * t) + sp.exp(-sigma * t) / ox * J + rho0 / sigma * (1 - sp.exp(-sigma * t))
+    return {"product rule": product, "integral": integral, "rearrangement": is_zero(integrated - printed)}
+
+
+def rho_identity_ok() -> bool:
+    """(56): the right side of (55) equals H(0) e^{-sigma t} + rho/sigma - rho0 e^{-sigma t}/sigma."""
+    t = sp.symbols("t", nonnegative=True)
+    J, H0 = sp.symbols("J H_0", real=True)   # J = int_0^t (eta N - 1) xdot e^{sigma tau} dtau
+    ox = sp.symbols("omega_x", positive=True)
+    rhs55 = H0 * sp.exp(-sigma * t) + sp.exp(-sigma * t) / ox * J + rho0 / sigma * (1 - sp.exp(-sigma * t))
+    rho = rho0 + sigma / ox * J * sp.exp(-sigma * t)     # e^{-sigma (t - tau)} = e^{-sigma t} e^{sigma tau}
+    return is_zero(rhs55 - (H0 * sp.exp(-sigma * t) + rho / sigma - rho0 * sp.exp(-sigma * t) / sigma))
+
+
+def rho_along_path(times: tuple[float, ...] = (math.pi, 20.0, 40.0, 60.0), rho0_value: float = 0.01
+                   ) -> dict[str, Any]:
+    """rho(t) of (56) for the admissible signals x(tau) = tau, eta = 1, sigma = omega_x = 1.
+
+    rho(t) = rho0 + int_0^t (tau^2 cos tau - 1) e^{-(t - tau)} dtau, in closed form by sympy.
+    """
+    t, tau = sp.symbols("t tau", positive=True)
+    closed = rho0_value + sp.integrate((tau ** 2 * sp.cos(tau) - 1) * sp.exp(-(t - tau)), (tau, 0, t))
+    values = {f"{tt:g}": float(closed.subs(t, tt)) for tt in times}
+    return {"x": "tau", "eta": 1, "sigma": 1, "omega_x": 1, "rho0": rho0_value, "rho(t)": values,
+            "negative": min(values.values()) < 0,
+            "growing": abs(values[f"{times[-1]:g}"]) > 100 * abs(values[f"{times[1]:g}"]) or
+            max(abs(v) for v in values.values()) > 1000}
+
+
+# --- (57)-(59) ---------------------------------------------------------------------
+
+def tanh_bounds_ok() -> dict[str, bool]:
+    w = sp.symbols("w", real=True)
+    sat = is_zero((1 - sp.tanh(w) ** 2 - 1 / sp.cosh(w) ** 2).rewrite(sp.exp))
+    eta_le_1 = is_zero(1 - 4 / (sp.exp(w) + sp.exp(-w)) ** 2
+                       - (sp.exp(w) - sp.exp(-w)) ** 2 / (sp.exp(w) + sp.exp(-w)) ** 2)
+    wp = sp.symbols("w", nonnegative=True)
+    # 2|w| <= cosh(w)^2:  cosh^2 - 2w = (sinh^2 - w^2) + (w - 1)^2, and sinh w >= w for w >= 0
+    split = is_zero((sp.cosh(wp) ** 2 - 2 * wp - (sp.sinh(wp) ** 2 - wp ** 2) - (wp - 1) ** 2).rewrite(sp.exp))
+    sinh_ge = is_zero(sp.diff(sp.sinh(wp) - wp, wp) - (sp.cosh(wp) - 1)) and cosh_facts_ok()
+    return {"(57)": sat, "(58)": eta_le_1, "(59)": split and sinh_ge}
+
+
+def eta_ub_maximum() -> float:
+    """max over w of |w| sech(w)^2 (so |ub eta| <= this * uM): attained where 2 w tanh w = 1."""
+    import scipy.optimize as so
+    root = so.brentq(lambda w: 2 * w * math.tanh(w) - 1, 0.1, 2.0)
+    return root / math.cosh(root) ** 2
+
+
+# --- (60)-(61) ---------------------------------------------------------------------
+
+def claims_60() -> list[Claim]:
+    p2 = sp.symbols("p2", nonnegative=True)            # p(z,t)^2
+    Ha, Hbs, H = sp.symbols("H_a H_b H", nonnegative=True)
+    sigma1 = sp.symbols("sigma1", positive=True)
+    return [
+        Claim("(60)", "inequality", zeta * T / (2 * s) * p2, zeta * T / 2 * Ip2,
+              (Term(zeta * T / (2 * s), s * Ip2 - p2, LEMMA2_POINTWISE),)),
+        Claim("(60)", "inequality", zeta * T / 2 * Ip2, Hb_of(), (Term(zeta * m / 2, Id2, INTEGRAL_SQUARE),)),
+        Claim("(60)", "inequality", Hbs, H / sigma1,
+              (Term(1 / sigma1, H - sigma1 * (Ha + Hbs), FACT36), Term(1, Ha, NONNEGATIVE_H))),
+    ]
+
+
+def claims_61() -> list[Claim]:
+    p2 = sp.symbols("p2", nonnegative=True)
+    H, H0 = sp.symbols("H H_0", nonnegative=True)
+    rho = sp.symbols("rho", real=True)
+    sigma1 = sp.symbols("sigma1", positive=True)
+    f = sp.symbols("f", nonnegative=True)                # e^{-sigma t} = 1/(1 + f), t >= 0
+    decay = 1 / (1 + f)
+    k = 2 * s / (zeta * sigma1 * T)
+    fact60 = Fact("(60)", "(zeta T/(2s)) p^2 <= H/sigma1", "(60)")
+    return [
+        Claim("(61)", "inequality", p2, k * (H0 * decay + rho / sigma),
+              (Term(k, H - sigma1 * zeta * T / (2 * s) * p2, fact60),
+               Term(k, H0 * decay + rho / sigma - H, FACT56))),
+        Claim("(61)", "inequality", k * (H0 * decay + rho / sigma), k * (H0 + rho / sigma),
+              (Term(k * H0, 1 - decay, Fact("e^{-sigma t} <= 1", "t >= 0", "algebra")),)),
+    ]
+
+
+def step_52() -> ProofStep:
+    intended = claim_52().check()
+    Lz = sp.symbols("L_z1", nonnegative=True)
+    printed = claim_52(Lz).check()
+    point = {v1: 0, Lz: 1, tau1: 1, dd: 1, rho0: 1, v2: 0, v3: 0, Ps: 0, Pds: 0, Ip2: 0, Id2: 0, X: 0,
+             c44: 0, c45: 0, c46: 0, tau2: 1, tau3: 1, tau4: 1, k4: 1, Q: 1}
+    slack = (rhs_52(Lz) - lhs_52()).subs(point)
+    status = Status.MISPRINT if intended.ok and not printed.ok and slack < 0 else Status.ERROR
+    return ProofStep(
+        "(52)", "dH/dt <= -tau1 ln(B^2/(B^2 - z1^2)) - tau2 int p'^2 - tau3 int pdot^2 + rho0 - tau4 v2^2 "
+        "- k4 v3^2 + (1/omega_x)(eta N - 1) xdot", status,
+        "z1 printed for v1; with v1 it follows from ln(1+x) <= x and dropping the (44)-(46) terms",
+        f"with v1: slack = tau1 (v1^2/Q - ln(B^2/Q)) + c44 v2^2/Q + c45 pdot(s)^2/Q + c46 Q p'(s)^2 + "
+        f"(rho0 - d^2): {intended.describe()}. With z1 independent: {printed.describe()}; at v1 = 0, "
+        f"ln(B^2/(B^2-z1^2)) = 1, d^2 = rho0 = 1, other terms 0: slack = {slack} < 0.",
+        "dH/dt <= -tau1 ln(B^2/(B^2 - v1^2)) - tau2 int p'^2 - tau3 int pdot^2 + rho0 - tau4 v2^2 - k4 v3^2 "
+        "+ (1/omega_x)(eta N - 1) xdot")
+
+
+def step_56() -> ProofStep:
+    identity = rho_identity_ok()
+    path = rho_along_path()
+    return ProofStep(
+        "(56)", "H(t) <= H(0) e^{-sigma t} + rho/sigma, rho = rho0 + (sigma/omega_x) int_0^t (eta N - 1) xdot "
+        "e^{-sigma(t-tau)} dtau", Status.GAP,
+        "true with rho = rho(t), but rho is neither constant nor shown positive or bounded",
+        f"sympy: right side of (55) = H(0) e^(-sigma t) + rho/sigma - rho0 e^(-sigma t)/sigma ({identity}), so "
+        f"the inequality holds with a t-dependent rho. The formula does not make rho positive or bounded: "
+        f"{path}. A bounded rho needs the Nussbaum lemma ('Lemma 3 in [50]'), which requires the unknown "
+        "gain eta(t) = sech^2(ub/uM) to stay in a fixed [eta_min, 1] with eta_min > 0, i.e. sup |ub| < oo "
+        "a priori; but inf_ub eta = 0 and the paper derives the boundedness of ub only afterwards, from "
+        "that of eps = N(x) epsbar, which needs x bounded: the argument is circular. The lemma also gives "
+        "boundedness only on the maximal interval [0, t_f) of existence, and the resulting bound depends on "
+        "x(0) and the trajectory.",
+        "H(t) <= H(0) e^{-sigma t} + rho(t)/sigma for t in [0, t_f); a constant rho = sup rho(t) < oo needs "
+        "eta(t) >= eta_min > 0 on [0, t_f) (e.g. an a priori bound on ub) and t_f = oo")
+
+
+def steps() -> list[ProofStep]:
+    """Steps (52)-(61)."""
+    c53 = claim_53().check()
+    c54 = claim_54().check()
+    comp = comparison_ok()
+    tanh = tanh_bounds_ok()
+    peak = eta_ub_maximum()
+    c60 = [cl.check() for cl in claims_60()]
+    c61 = [cl.check() for cl in claims_61()]
+    ok60 = all(x.ok for x in c60)
+    return [
+        step_52(),
+        ProofStep("(53)", "dH/dt <= -sigma3 (Ha + Hb) + (1/omega_x)(eta N - 1) xdot + rho0, sigma3 = min(2 tau1, "
+                  "2 tau4/M, 2 k4/M, 2 tau2/(zeta T), 2 tau3/(zeta m))", Status.VERIFIED if c53.ok else Status.ERROR,
+                  "term by term: each rate times its part of Ha + Hb, sigma3 the smallest",
+                  f"slack = (2tau1 - sigma3) L/2 + (2tau4/M - sigma3) M v2^2/2 + (2k4/M - sigma3) M v3^2/2 + "
+                  f"(2tau2/(zeta T) - sigma3) zeta T int p'^2/2 + (2tau3/(zeta m) - sigma3) zeta m int pdot^2/2, "
+                  f"coefficients >= 0 since sigma3 is the minimum: {c53.describe()}.",
+                  None if c53.ok else "see evidence"),
+        ProofStep("(54)", "dH/dt <= -sigma H + (1/omega_x)(eta N - 1) xdot + rho0, sigma = sigma3/sigma2",
+                  Status.VERIFIED if c54.ok else Status.ERROR, "uses the upper half H <= sigma2 (Ha + Hb) of (36)",
+                  f"slack = (sigma3/sigma2)(sigma2 (Ha + Hb) - H): {c54.describe()}.",
+                  None if c54.ok else "see evidence"),
+        ProofStep("(55)", "H(t) <= H(0) e^{-sigma t} + (e^{-sigma t}/omega_x) int_0^t (eta N - 1) xdot e^{sigma tau} "
+                  "+ (rho0/sigma)(1 - e^{-sigma t})", Status.VERIFIED if all(comp.values()) else Status.ERROR,
+                  "comparison lemma: (H e^{sigma t})' <= ((1/omega_x)(eta N - 1) xdot + rho0) e^{sigma t}",
+                  f"sympy: {comp}; integrating the differential inequality over [0, t] (monotonicity of "
+                  "the integral) gives (55). Holds on the interval of existence of the solution.",
+                  None if all(comp.values()) else "see evidence"),
+        step_56(),
+        ProofStep("(57)", "|uo(ub)| = uM |tanh(ub/uM)| <= uM", Status.VERIFIED if tanh["(57)"] else Status.ERROR,
+                  "1 - tanh^2 = sech^2 > 0; holds for every ub, whatever the proof",
+                  f"sympy: 1 - tanh(w)^2 - sech(w)^2 = 0 ({tanh['(57)']}).", None if tanh["(57)"] else "x"),
+        ProofStep("(58)", "|d uo/d ub| = 4/(e^{ub/uM} + e^{-ub/uM})^2 <= 1", Status.VERIFIED if tanh["(58)"]
+                  else Status.ERROR, "(e^w + e^-w)^2 - 4 = (e^w - e^-w)^2 >= 0",
+                  f"sympy: 1 - 4/(e^w + e^-w)^2 = (e^w - e^-w)^2/(e^w + e^-w)^2 ({tanh['(58)']}).",
+                  None if tanh["(58)"] else "x"),
+        ProofStep("(59)", "|(d uo(ub)/d uo) ub| = |4 ub/(e^{ub/uM} + e^{-ub/uM})^2| <= uM/2",
+                  Status.MISPRINT if tanh["(59)"] else Status.ERROR,
+                  "d uo/d uo printed for d uo/d ub; the bound itself holds (sharp constant 0.4477 uM)",
+                  f"with w = ub/uM: |ub eta| <= uM/2 iff 2|w| <= cosh(w)^2; cosh^2 w - 2w = (sinh^2 w - w^2) + "
+                  f"(w - 1)^2 for w >= 0 and sinh w >= w (its derivative cosh w - 1 = 2 sinh^2(w/2) >= 0): "
+                  f"{tanh['(59)']}. Read literally, d uo/d uo = 1 and |ub| <= uM/2 is false (ub = uM). "
+                  f"max_w |w| sech^2 w = {peak:.6f} < 1/2.",
+                  "|ub d uo/d ub| = |4 ub/(e^{ub/uM} + e^{-ub/uM})^2| <= uM/2 (indeed <= 0.4478 uM)"),
+        ProofStep("(60)", "(zeta T/(2s)) p(z,t)^2 <= (zeta T/2) int p'^2 <= Hb <= H/sigma1",
+                  Status.VERIFIED if ok60 else Status.ERROR, "Lemma 2 (pointwise), Hb's other term >= 0, (36)",
+                  "three certified links: " + "; ".join(x.describe() for x in c60) + ".",
+                  None if ok60 else "see evidence"),
+        ProofStep("(61)", "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) [H(0) + rho/sigma]) for all (z,t) in [0,s] x [0,oo)",
+                  Status.GAP if all(x.ok for x in c61) else Status.ERROR,
+                  "valid pointwise in t (keeps H(0), drops e^{-sigma t}); uniform only if sup_t rho(t) < oo",
+                  "from (60) and (56): " + "; ".join(x.describe() for x in c61) + ". With rho = rho(t) from "
+                  "(56) this is a bound at each t, not a uniform one: see (56).",
+                  "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) [H(0) e^{-sigma t} + rho(t)/sigma]); uniform in t "
+                  "under sup_t rho(t) < oo"),
+        *theorem_steps(),
+    ]
+
+
+# --- Theorem 1 ---------------------------------------------------------------------
+
+def p2_counterexample(n_values: tuple[int, ...] = (1, 10, 100)) -> dict[str, Any]:
+    """p_n = sin(n z)/n on [0, 1]: int p_n'^2 <= 1/2 + 1/(4n) stays bounded, sup |p_n''| = n does not."""
+    zz = sp.symbols("z", positive=True)
+    rows = {}
+    for n in n_values:
+        p = sp.sin(n * zz) / n
+        energy = sp.integrate(sp.diff(p, zz) ** 2, (zz, 0, 1))
+        curvature = abs(float(sp.diff(p, zz, 2).subs(zz, sp.pi / (2 * n))))
+        rows[n] = {"int p'^2": float(energy), "|p''(pi/(2n))|": curvature}
+    return {"p_n": "sin(n z)/n, s = 1", "values": rows,
+            "bounded energy": all(r["int p'^2"] <= 1 for r in rows.values()),
+            "unbounded curvature": rows[n_values[-1]]["|p''(pi/(2n))|"] >= n_values[-1] - 1e-9}
+
+
+def slope_counterexample(n: int = 100) -> dict[str, Any]:
+    """p' = n on [0, 1/n^2], 0 after (s = 1): int p'^2 = 1 but sup |p'| = n (p' not bounded by H)."""
+    energy = n ** 2 * (1 / n ** 2)
+    return {"p'": f"{n} on [0, 1/{n}^2], 0 on (1/{n}^2, 1]", "int p'^2": energy, "sup |p'|": n}
+
+
+def theorem_steps() -> list[ProofStep]:
+    """Theorem 1: which conclusions follow, what is assumed, what the Nussbaum step needs."""
+    cx2 = p2_counterexample()
+    cx1 = slope_counterexample()
+    w = sp.symbols("w", real=True)
+    inf_eta = sp.limit(1 / sp.cosh(w) ** 2, w, sp.oo)
+    error_ok = cx2["bounded energy"] and cx2["unbounded curvature"]
+    return [
+        ProofStep(
+            "Theorem 1", "under (4), (12), (16), (18), (23) and (44)-(51): the input is bounded and p(z,t) is "
+            "uniformly bounded", Status.GAP,
+            "|u| <= uM holds trivially by (57); uniform boundedness of p rests on (56)'s unproved constant rho",
+            "Follows: |u(t)| = |uo(ub)| <= uM for every ub by (57), independently of the proof; for each t on the "
+            "existence interval, (61) with rho(t); |p(s,t)| < B as long as H(t) < oo and |p(s,0)| < B (barrier "
+            "(10)). Does not follow: a bound uniform in t (needs sup rho(t) < oo, see (56)); boundedness of ub "
+            "and eps (see 'Theorem 1: ub, eps'). Hypotheses used but not stated: |p(s,0)| < B (else Ha1(0) = "
+            "oo); existence of a solution regular enough that pdot'(s,t) and pddot'(s,t) exist (the control uses "
+            "them through (16) and (20)) on [0, oo); eta(t) >= eta_min > 0 for the Nussbaum lemma (inf_ub eta = "
+            f"{inf_eta}); s <= pi^2 for the printed (42), or the corrected constants; feasibility of "
+            "(44)-(51), which fails for the paper's own gains (see 'reduction'). The Nussbaum argument (55)-(56) "
+            "requires: N a Nussbaum function (checked, (24)); the coefficient of N(x) xdot, eta/omega_x, in a "
+            "compact interval not containing 0 for all t in [0, t_f); x continuous; the conclusion then bounds "
+            "H, x and int eta N xdot on [0, t_f) with constants depending on x(0), and t_f = oo needs a "
+            "separate continuation argument.",
+            "For initial data with |p(s,0)| < B and a classical solution on [0, t_f): if in addition "
+            "inf_t eta(t) > 0 (e.g. |ub| bounded a priori), then H, x are bounded on [0, t_f) and "
+            "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) (H(0) e^{-sigma t} + rho/sigma)) with a constant rho "
+            "depending on the trajectory; |u| <= uM always."),
+        ProofStep(
+            "Theorem 1: p'' bounded", "proof of Theorem 1: v1, v2, v3, p, pdot, p', p'' are bounded by Lemma 3",
+            Status.ERROR if error_ok else Status.GAP,
+            "H bounds only int pdot^2 and int p'^2: p'' (and pointwise pdot, p') do not follow",
+            f"H >= sigma1 Hb controls L2 norms only. Counterexample family: {cx2}; for p' pointwise: {cx1}. "
+            "v1 (|v1| < B), v2, v3 and p (by (60)) do follow from a bound on H.",
+            "a bound on H gives |v1| < B, bounded v2, v3, int pdot^2, int p'^2 and |p(z,t)|; bounds on "
+            "p'(z,t), pdot(z,t), p''(z,t) need higher-order energy estimates"),
+        ProofStep(
+            "Theorem 1: ub, eps", "epsbar is bounded by (23), (57)-(59), hence ub and eps are bounded",
+            Status.GAP, "epsbar contains mu, i.e. pdot'(s,t) and pddot'(s,t), which H does not bound; eps = "
+            "N(x) epsbar needs x bounded",
+            "mu in (20) contains M (d gamma2/d pdot'(s)) pddot'(s,t) with d gamma2/d pdot'(s) = -M (B^2 - v1^2) "
+            "(sympy: see (19)) and (d gamma2/d y2)(uo - T p'(s)) with p'(s,t) unbounded by H; (57)-(59) bound "
+            "only the uo and eta terms. eps = N(x) epsbar with N(x) = x^2 cos x is bounded only if x is, which "
+            "is the Nussbaum lemma's conclusion under its unverified hypothesis; ub solves ubdot = eps - kappa ub "
+            "and is bounded iff eps is (for kappa > 0).",
+            "ub, eps bounded if x and epsbar are; epsbar bounded needs bounds on p'(s,t), pdot'(s,t), "
+            "pddot'(s,t) not provided by H"),
+    ]

@@ -1,0 +1,169 @@
+"""The corrected and sharpened condition sets, checked against :mod:`stabcheck.conditions`.
+
+The checker's modes differ in three coefficients (see ``stabcheck.conditions``):
+the Poincare constant C of int p^2 <= C int p'^2 in (33) and (42), the Young
+factor y of (42) and the coefficient omega of varpi = omega beta/zeta.  This
+module derives each from the audited steps and certifies the steps that use
+them; :func:`derived_coefficients` is what the tests compare with the checker.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+from typing import Any
+
+import sympy as sp
+
+from stabcheck import conditions as checker
+from stabcheck.params import Plant
+
+from ..core import INTEGRAL_SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero
+from ..lemmas import SHARP_POINCARE, pi_lower_step, poincare_term, wirtinger_step, young_integral_term
+from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, condition_quantities, m, nu, s, zeta
+from . import derivatives, lyapunov
+
+_PI_LO = sp.Rational(checker.PI_LOWER.numerator, checker.PI_LOWER.denominator)
+MAX_FACT = Fact("definition of max", "omega >= each of its arguments", "algebra")
+
+
+def sharpened_poincare() -> sp.Expr:
+    """C = 4 s^2/PI_LOWER^2 (>= 4 s^2/pi^2 since PI_LOWER < pi)."""
+    return 4 * s ** 2 / _PI_LO ** 2
+
+
+#: the coefficients (C, y, omega) the audit derives for each mode, in s, m, T and the Young weight nu
+AUDIT_COEFFICIENTS: dict[str, tuple[sp.Expr, sp.Expr, sp.Expr]] = {
+    "paper": (s, sp.Integer(1), m * sp.Max(s, 1) / sp.Min(m, T)),
+    "corrected": (s ** 2, sp.Integer(1), m * sp.Max(s ** 2, 1) / sp.Min(m, T)),
+    "sharpened": (sharpened_poincare(), sp.Rational(1, 2),
+                  sp.Max(m * nu * sharpened_poincare() / T, 1 / nu)),
+}
+
+
+def derived_coefficients(mode: str, plant: Plant, weight: Fraction | None = None
+                         ) -> tuple[Fraction, Fraction, Fraction]:
+    """(C, y, omega) of a mode at a plant, exact; ``weight`` is the Young weight nu of (33)."""
+    C_, y_, omega = AUDIT_COEFFICIENTS[mode]
+    values = {s: sp.Rational(str(plant.s)), m: sp.Rational(str(plant.m)), T: sp.Rational(str(plant.T))}
+    if weight is not None:
+        values[nu] = sp.Rational(weight.numerator, weight.denominator)
+
+    def frac(e: sp.Expr) -> Fraction:
+        r = sp.Rational(sp.nsimplify(e.subs(values)))
+        return Fraction(int(r.p), int(r.q))
+    return frac(C_), frac(y_), frac(omega)
+
+
+def claim_33_weighted(sign: int, C_: sp.Expr) -> tuple[Claim, Claim]:
+    """+-Hc <= (beta m nu C/2) Ip2 + (beta m/(2 nu)) Id2 <= (omega beta/zeta) Hb, omega >= both ratios."""
+    omega = sp.symbols("omega", positive=True)
+    first = Claim("(33)s", "inequality", sign * Hc_of(), beta * m * nu * C_ / 2 * Ip2 + beta * m / (2 * nu) * Id2,
+                  (young_integral_term(beta * m / (2 * nu), nu, -sign), poincare_term(beta * m * nu / 2, C_)))
+    second = Claim("(33)s", "inequality", beta * m * nu * C_ / 2 * Ip2 + beta * m / (2 * nu) * Id2,
+                   omega * beta / zeta * Hb_of(),
+                   (Term(beta * T / 2, (omega - m * nu * C_ / T) * Ip2, MAX_FACT),
+                    Term(beta * m / 2, (omega - 1 / nu) * Id2, MAX_FACT)))
+    return first, second
+
+
+def optimal_omega_tight() -> dict[str, Any]:
+    """No omega below sqrt(m K/T) works: p = sin(pi z/(2s)), pdot = lam p, lam = sqrt(T/(m K)).
+
+    With K = 4 s^2/pi^2: beta m int p pdot = sqrt(m K/T) * beta (m/2 int pdot^2 + T/2 int p'^2).
+    """
+    K = SHARP_POINCARE
+    lam = sp.sqrt(T / (m * K))
+    Ip = s / 2                         # int sin^2 over [0, s]
+    Ip2_ = Ip / K
+    Ipp_ = lam * Ip
+    Id2_ = lam ** 2 * Ip
+    ratio = sp.simplify(m * Ipp_ / (m / 2 * Id2_ + T / 2 * Ip2_))
+    return {"ratio": ratio, "equals sqrt(mK/T)": is_zero(ratio - sp.sqrt(m * K / T))}
+
+
+def checker_matches(plants: tuple[Plant, ...]) -> dict[str, bool]:
+    """Each mode of stabcheck.conditions has the coefficients this audit derives, at every plant."""
+    out = {}
+    for name, cs in checker.CONDITION_SETS.items():
+        ok = True
+        for plant in plants:
+            weight = checker.sharpened_young_weight(plant) if name == "sharpened" else None
+            ok &= derived_coefficients(name, plant, weight) == (cs.poincare(plant), cs.young42,
+                                                                cs.varpi_coefficient(plant))
+        out[name] = bool(ok)
+    return out
+
+
+def checker_conditions_match() -> dict[str, bool]:
+    """stabcheck's condition expressions (44)-(50), evaluated on sympy symbols, equal the audit's."""
+    from ..symbols import (B, C, M, c, chi1, chi2, chi3, chi4, k1, k2, k3, k4, kappa, omega_x, uM, y)
+    D = sp.symbols("D", positive=True)
+    omega = sp.symbols("omega", positive=True)
+    v = checker.Values(s=s, c=c, m=m, T=T, M=M, D=D, kappa=kappa, k1=k1, k2=k2, k3=k3, k4=k4, uM=uM, B=B,
+                       omega_x=omega_x, zeta=zeta, beta=beta, chi1=chi1, chi2=chi2, chi3=chi3, chi4=chi4,
+                       C=C, y=y, omega=omega)
+    ours = condition_quantities(C, y)
+    out = {name: is_zero(sp.nsimplify(checker.BY_NAME[name].raw(v)) - ours[name]) for name in ours}
+    out["varpi"] = is_zero(checker.varpi(v) - omega * beta / zeta)
+    return out
+
+
+SAMPLE_PLANTS = tuple(Plant(s=sv, c="0.5", m=mv, T=Tv, M=2, D="0.1")
+                      for sv in ("0.5", 1, "2.5", 3, 12) for mv, Tv in (("0.1", 5), (7, 2)))
+
+
+def steps() -> list[ProofStep]:
+    """The rows for the corrected and sharpened sets and their link with the checker."""
+    C_sharp = sharpened_poincare()
+    c33 = [cl.check() for sg in (1, -1) for cl in claim_33_weighted(sg, C_sharp)]
+    c42 = derivatives.claim_42(C_sharp, sp.Rational(1, 2)).check()
+    corr33 = [lyapunov.claim_33a(sg, s ** 2).check() for sg in (1, -1)]
+    corr33b = [cl.check() for _, cl in lyapunov._second_inequality(s ** 2, lyapunov.corrected_omega)]
+    corr42 = derivatives.claim_42(s ** 2).check()
+    corr43 = [cl.check() for _, cl in derivatives.claims_43(s ** 2, 1)]
+    sharp43 = [cl.check() for _, cl in derivatives.claims_43(C_sharp, sp.Rational(1, 2))]
+    tight = optimal_omega_tight()
+    matches = checker_matches(SAMPLE_PLANTS)
+    expressions = checker_conditions_match()
+    ok_corr = all(x.unconditional for x in corr33 + corr33b + [corr42] + corr43)
+    ok_sharp33 = all(x.unconditional for x in c33) and tight["equals sqrt(mK/T)"]
+    ok_sharp42 = c42.unconditional and all(x.ok for x in sharp43)
+    ok_data = all(matches.values()) and all(expressions.values())
+    omega_gap = []
+    for plant in SAMPLE_PLANTS:
+        best = (float(plant.m) * float(checker.sharp_poincare(plant)) / float(plant.T)) ** 0.5
+        omega_gap.append(float(checker.CONDITION_SETS["sharpened"].varpi_coefficient(plant)) / best - 1)
+    return [
+        wirtinger_step(),
+        pi_lower_step(checker.PI_LOWER),
+        ProofStep("corrected set", "C = s^2, y = 1, omega = m max(s^2,1)/min(m,T): (33), (42), (43) hold for every s",
+                  Status.VERIFIED if ok_corr else Status.ERROR,
+                  "Lemma 2 integrated over [0,s] gives int p^2 <= s^2 int p'^2; each step re-certified",
+                  f"(33) with s^2: {corr33[0].describe()}; second inequality with max(s^2,1) in 4 cases: "
+                  f"{all(x.ok for x in corr33b)}; (42) with s^2: {corr42.describe()}; (43): "
+                  f"{all(x.ok for x in corr43)}. Conservative in omega: the printed omega = m max(s,1)/min(m,T) "
+                  "is already valid for every s (see (34)).", None if ok_corr else "see evidence"),
+        ProofStep("sharpened (33)", "|Hc| <= (beta m nu C/2) int p'^2 + (beta m/(2 nu)) int pdot^2 <= "
+                  "(omega beta/zeta) Hb, C = 4s^2/PI_LOWER^2, omega = max(m nu C/T, 1/nu), any nu > 0",
+                  Status.VERIFIED if ok_sharp33 else Status.ERROR,
+                  "Young with weight nu and Poincare-Wirtinger; nu ~ sqrt(T/(mC)) is optimal",
+                  f"{c33[0].describe()}; second link: {c33[1].describe()}. Optimality: for p = sin(pi z/(2s)), "
+                  f"pdot = sqrt(T/(mK)) p the ratio beta m |int p pdot| / (beta Hb/zeta) equals sqrt(mK/T) "
+                  f"({tight['equals sqrt(mK/T)']}), so no omega < sqrt(m K/T) is valid; the checker's omega "
+                  f"exceeds sqrt(m C/T) by at most {max(omega_gap):.1e} (relative) on the sample plants.",
+                  None if ok_sharp33 else "see evidence"),
+        ProofStep("sharpened (42)", "dHc/dt <= -(beta T - beta chi3 c C/2) int p'^2 + beta T v1 p'(s) + "
+                  "(beta m + beta c/(2 chi3)) int pdot^2, C = 4s^2/PI_LOWER^2",
+                  Status.VERIFIED if ok_sharp42 else Status.ERROR,
+                  "Young with its factor 1/2 (y = 1/2) and the sharp Poincare constant; valid for every s",
+                  f"slack = (beta c chi3/2)(C int p'^2 - int p^2) + (beta c/(2 chi3)) int (chi3 p + pdot)^2: "
+                  f"{c42.describe()}; (43) with these tau2, tau3: {all(x.ok for x in sharp43)}. Hence "
+                  "(48) tau2 = beta T - beta chi3 c y C and (49) tau3 = c zeta - beta m - beta c y/chi3 with "
+                  "y = 1/2.", None if ok_sharp42 else "see evidence"),
+        ProofStep("condition sets", "stabcheck's modes paper, corrected, sharpened use exactly the audited "
+                  "coefficients and conditions", Status.VERIFIED if ok_data else Status.ERROR,
+                  "coefficients (C, y, omega) and the expressions (44)-(50), varpi compared exactly",
+                  f"per mode, (C, y, omega) equal at {len(SAMPLE_PLANTS)} plants (s from 1/2 to 12, m <> T): "
+                  f"{matches}; condition expressions on sympy symbols: {expressions}.",
+                  None if ok_data else "stabcheck.conditions and the audit disagree"),
+    ]

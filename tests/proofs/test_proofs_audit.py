@@ -1,0 +1,83 @@
+"""The audit covers every step, decides each status by computation, and its outputs are consistent."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from proofs.audit import EQUATIONS
+from proofs.core import ProofStep, Status
+from proofs.errata import render
+
+ROOT = Path(__file__).resolve().parents[2]
+
+EXPECTED = {
+    "(28)": Status.MISPRINT, "(41)": Status.MISPRINT, "(52)": Status.MISPRINT, "(59)": Status.MISPRINT,
+    "(33)": Status.ERROR, "(42)": Status.ERROR, "Theorem 1: p'' bounded": Status.ERROR,
+    "(32)": Status.GAP, "(56)": Status.GAP, "(61)": Status.GAP, "Theorem 1": Status.GAP,
+    "Theorem 1: ub, eps": Status.GAP,
+}
+MUST_VERIFY = ("Lemma 1", "Lemma 2", "Poincare-Wirtinger", "PI_LOWER", "corrected set", "sharpened (33)",
+               "sharpened (42)", "condition sets", "reduction", "(30)", "(34)", "(43)", "(53)", "(54)")
+
+
+def test_every_equation_and_lemma_has_a_step(audit: dict[str, ProofStep]) -> None:
+    missing = [e for e in EQUATIONS if e not in audit]
+    assert not missing
+    for name in ("Lemma 1", "Lemma 2", "Theorem 1", "reduction"):
+        assert name in audit
+
+
+@pytest.mark.parametrize("step,status", sorted(EXPECTED.items()))
+def test_flagged_statuses(audit: dict[str, ProofStep], step: str, status: Status) -> None:
+    assert audit[step].status is status
+
+
+def test_everything_else_verified(audit: dict[str, ProofStep]) -> None:
+    for name, step in audit.items():
+        if name not in EXPECTED:
+            assert step.status is Status.VERIFIED, (name, step.evidence)
+    for name in MUST_VERIFY:
+        assert audit[name].status is Status.VERIFIED
+
+
+def test_unverified_steps_have_a_corrected_form(audit: dict[str, ProofStep]) -> None:
+    for step in audit.values():
+        if step.status is not Status.VERIFIED:
+            assert step.corrected and step.evidence
+        d = step.to_dict()
+        assert set(d) == {"step", "status", "claim", "evidence", "corrected"}
+        json.dumps(d)
+
+
+def test_errors_cite_counterexamples(audit: dict[str, ProofStep]) -> None:
+    for step in audit.values():
+        if step.status is Status.ERROR:
+            assert "ounterexample" in step.evidence, step.step
+
+
+def test_cli_table(capsys: pytest.CaptureFixture[str]) -> None:
+    from proofs.__main__ import main
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert "(42)" in out and "error" in out
+    assert len([line for line in out.splitlines() if line.startswith("(")]) == len(EQUATIONS)
+
+
+def test_cli_json_subprocess() -> None:
+    """The real entry point, as a user runs it."""
+    js = subprocess.run([sys.executable, "-m", "proofs", "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert js.returncode == 0
+    rows = json.loads(js.stdout)
+    assert {r["step"] for r in rows} >= set(EQUATIONS)
+    assert all(set(r) == {"step", "status", "claim", "evidence", "corrected"} for r in rows)
+
+
+def test_committed_errata_is_up_to_date(audit: dict[str, ProofStep]) -> None:
+    from proofs import run_audit
+    committed = (ROOT / "docs" / "errata.md").read_text()
+    assert committed == render(run_audit()), "regenerate: python -m proofs --errata docs/errata.md"
