@@ -10,15 +10,19 @@ What is computed
   (trapezoidal, the lumped masses) for int p_t^2 and int p p_t, and
   ``integral_of_squared_gradient`` (cell slopes) for int p'^2.  Ha uses the
   controller's own v1, v2, v3 (7)-(9) as recorded by the simulator.
-* H'(t) by the second-order central difference of the stored H (one-sided
-  second order at both ends).  Its error is estimated per instant by the
-  Richardson difference |D_h - D_2h| / 3 of the differences with steps h and 2h
-  (the leading error of D_h is h^2 H'''/6).
-* The Nussbaum term (1/omega_x)(eta N(x) - 1) x' of (54) from the recorded
-  eta (21), N(x) (24) and x' (25).
-* J(t) = int_0^t g(tau) e^{-sigma (t - tau)} d tau, g = (1/omega_x)(eta N - 1) x',
-  by the exponential trapezoidal rule (exact for the weight, second order in g);
-  error estimated by Richardson against the rule with step 2h.  Then
+* (54) on every stored interval [t_k, t_k+1], in the form averaged over the
+  interval: H' as (H_k+1 - H_k)/h (the exact mean of H'), sigma H by the
+  trapezoid, and the Nussbaum term (1/omega_x)(eta N(x) - 1) x' by its exact
+  antiderivative in x (:func:`nussbaum_increments`), so that the fast jumps of x
+  between stored instants do not turn into sampling errors.  At the interval's
+  midpoint this is (54) to second order in h (h^2 H'''/24 from the difference,
+  sigma h^2 H''/12 from the trapezoid); the estimate reported is
+  sigma |H_k+1 - 2 H_k + H_k-1|/12 plus the Nussbaum increment's error bound
+  (eta (21) varies along the interval).  :func:`time_derivative` (central
+  differences with a Richardson error) is the pointwise alternative, for reference.
+* J(t) = (1/omega_x) int_0^t (eta N - 1) x' e^{-sigma (t - tau)} d tau from the
+  same increments, the weight at each interval's midpoint
+  (:func:`discounted_nussbaum`).  Then
   (55): H <= H(0) e^{-sigma t} + J(t) + (rho0/sigma)(1 - e^{-sigma t}) and
   (56): H <= H(0) e^{-sigma t} + rho(t)/sigma with rho(t) = rho0 + sigma J(t),
   the rho that (56) defines along this very trajectory.
@@ -51,7 +55,8 @@ from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant
 __all__ = ["HOLDS", "VIOLATED", "COUNTEREXAMPLE", "ARTEFACT", "NOT_APPLICABLE", "GROWTH_FACTOR",
            "GROWTH_RATE_LIMIT", "LYAPUNOV_CHECKS", "EVENT_CHECKS", "SEARCH_EXCLUDED", "LyapunovFunctional",
            "lyapunov_functional", "lyapunov_from_fields", "time_derivative", "nussbaum_term",
-           "discounted_integral", "PointChoice", "choose_point", "Check", "ValidationResult",
+           "discounted_integral", "nussbaum_antiderivative", "nussbaum_increments",
+           "discounted_nussbaum", "PointChoice", "choose_point", "Check", "ValidationResult",
            "validate_trajectory", "RunSettings", "simulate_case", "classify_refinement", "validate_case",
            "refine_result", "convergence_evidence", "simulate_cases", "validate_many"]
 
@@ -155,6 +160,53 @@ def nussbaum_term(traj: Any) -> Array:
     s = traj.signals
     omega_x = float(traj.parameters["omega_x"])
     return (s["eta"] * s["N"] - 1.0) * s["xdot"] / omega_x
+
+
+def nussbaum_antiderivative(x: Array) -> Array:
+    """F(x) = int_0^x N(y) dy for N(y) = y^2 cos y (24): x^2 sin x + 2 x cos x - 2 sin x."""
+    x = np.asarray(x, dtype=np.float64)
+    return x * x * np.sin(x) + 2.0 * x * np.cos(x) - 2.0 * np.sin(x)
+
+
+def nussbaum_increments(traj: Any) -> tuple[Array, Array]:
+    """int over each stored interval of (1/omega_x)(eta N(x) - 1) x' dt, and an error bound.
+
+    With dx = x' dt the integral is (1/omega_x) int (eta N(x) - 1) dx along the path of x:
+    N has the antiderivative F (:func:`nussbaum_antiderivative`), so the x-part is exact
+    whatever x does between the stored instants; only eta (21) is replaced by the mean of
+    its end values.  The error bound is (1/omega_x)(|eta_k+1 - eta_k| |dF| / 2 + round-off
+    of dF), exact when eta is constant and a bound whenever eta is monotone on the interval.
+    """
+    s = traj.signals
+    omega_x = float(traj.parameters["omega_x"])
+    x = np.asarray(s["x"], dtype=np.float64)
+    eta = np.asarray(s["eta"], dtype=np.float64)
+    F = nussbaum_antiderivative(x)
+    dF = np.diff(F)
+    eta_bar = 0.5 * (eta[1:] + eta[:-1])
+    increments = (eta_bar * dF - np.diff(x)) / omega_x
+    roundoff = 4 * np.finfo(np.float64).eps * (np.abs(F[1:]) + np.abs(F[:-1]) + np.abs(x[1:]) + np.abs(x[:-1]))
+    err = (0.5 * np.abs(np.diff(eta)) * np.abs(dF) + roundoff) / omega_x
+    return increments, err
+
+
+def discounted_nussbaum(t: Array, increments: Array, errors: Array, rate: float) -> tuple[Array, Array]:
+    """J(t_k) = sum over the intervals before t_k of e^{-rate (t_k - tau_mid)} times the increment.
+
+    J(t) = (1/omega_x) int_0^t (eta N - 1) x' e^{-rate (t - tau)} d tau with the weight taken at
+    each interval's midpoint; the error adds the increments' bounds and the weight's
+    variation over an interval, (rate h)^2/8 of |increment|.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    h = np.diff(t)
+    decay = np.exp(-rate * h)
+    half = np.exp(-0.5 * rate * h)
+    J = np.zeros(t.size)
+    err = np.zeros(t.size)
+    for k in range(h.size):
+        J[k + 1] = decay[k] * J[k] + half[k] * increments[k]
+        err[k + 1] = decay[k] * err[k] + errors[k] + (rate * h[k]) ** 2 / 8.0 * abs(increments[k])
+    return J, err
 
 
 def _exp_trapezoid(t: Array, g: Array, rate: float) -> Array:
@@ -466,18 +518,30 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
         series["margin:(36) lower"] = lo / np.maximum(np.abs(HaHb), 1e-300)
         series["margin:(36) upper"] = hi / np.maximum(np.abs(HaHb), 1e-300)
 
-        dH, dH_err = time_derivative(t, H)
-        g = nussbaum_term(traj)
-        m54 = -(dH + sg * H - g - r0)
-        scale54 = np.abs(dH) + sg * np.abs(H) + np.abs(g) + r0
-        c54 = _series_check("(54)", "H' + sigma H - (1/omega_x)(eta N(x) - 1) x' - rho0 <= 0", t, m54, scale54,
-                            error=dH_err, needs_constants=True,
-                            detail="H' by second-order differences of the stored H; error_estimate is the "
-                                   "Richardson estimate |D_h - D_2h|/3 at the worst instant")
+        dG, dG_err = nussbaum_increments(traj)
+        h = np.diff(t)
+        t_mid = 0.5 * (t[1:] + t[:-1])
+        dH_mid = np.diff(H) / h
+        H_mid = 0.5 * (H[1:] + H[:-1])
+        g_mid = dG / h
+        m54 = -(dH_mid + sg * H_mid - g_mid - r0)
+        scale54 = np.abs(dH_mid) + sg * np.abs(H_mid) + np.abs(g_mid) + r0
+        curvature = np.zeros_like(H_mid)
+        if H.size >= 3:
+            second = np.abs(np.diff(H, 2))
+            curvature[:-1] = second
+            curvature[1:] = np.maximum(curvature[1:], second)
+        err54 = sg * curvature / 12.0 + dG_err / h
+        c54 = _series_check("(54)", "H' + sigma H - (1/omega_x)(eta N(x) - 1) x' - rho0 <= 0, averaged over "
+                            "each stored interval", t_mid, m54, scale54, error=err54, needs_constants=True,
+                            detail="on each interval [t_k, t_k+1]: H' as (H_k+1 - H_k)/h (exact average), "
+                                   "sigma H by the trapezoid, the Nussbaum term by its antiderivative in x; "
+                                   "second order at the midpoint; error_estimate at the worst interval")
         checks.append(c54)
+        series["t_mid"] = t_mid
         series["margin:(54)"] = m54 / np.maximum(scale54, 1e-300)
 
-        J, J_err = discounted_integral(t, g, sg)
+        J, J_err = discounted_nussbaum(t, dG, dG_err, sg)
         decay = np.exp(-sg * (t - t[0]))
         H0 = float(H[0])
         rhs55 = H0 * decay + J + (r0 / sg) * (1.0 - decay)
@@ -502,7 +566,7 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
                        "margin:(55)": m55 / np.maximum(scale55, 1e-300),
                        "margin:(56)": m56 / np.maximum(scale55, 1e-300)})
 
-        R2 = np.array([float(bound61_squared(v, H0, float(r))) for r in rho_t])
+        R2 = np.asarray(bound61_squared(v, H0, rho_t), dtype=np.float64)
         R = np.sign(R2) * np.sqrt(np.abs(R2))
         z = np.asarray(traj.z)
         worst_node = np.argmax(abs_p, axis=1)
@@ -621,11 +685,15 @@ def classify_refinement(coarse: Check, fine: Check, *, covered: bool) -> Check:
             m0 = (4.0 * m_h2 - m_h) / 3.0
         else:
             m0 = m_h2
-        survives = (not math.isfinite(m_h2) or m_h2 < 0) and (not math.isfinite(m0) or m0 < 0) \
-            and fine.verdict != HOLDS
+        # beyond the refined run's own error estimate, and still negative when extrapolated
+        survives = (not math.isfinite(m_h2) or m_h2 < -fine.error_estimate) \
+            and (not math.isfinite(m0) or m0 < 0) and fine.verdict != HOLDS
     verdict = (COUNTEREXAMPLE if covered else PERSISTS) if survives else ARTEFACT
-    note = (f"refined (dt, dz halved): margin {m_h2:.6g} at t = {fine.worst_time}, extrapolated "
-            f"{m0:.6g}: {'the violation survives' if survives else 'the violation does not survive'}")
+    within = coarse.name not in EVENT_CHECKS and math.isfinite(m_h2) and abs(m_h2) <= fine.error_estimate
+    note = (f"refined (dt, dz halved): margin {m_h2:.6g} (error estimate {fine.error_estimate:.3g}) at t = "
+            f"{fine.worst_time}, extrapolated {m0:.6g}: "
+            f"{'the violation survives' if survives else 'the violation does not survive'}"
+            + (" (the refined violation is within its estimated numerical error: unresolved)" if within else ""))
     return replace(coarse, verdict=verdict, refined_margin=m_h2, extrapolated_margin=m0,
                    detail=(coarse.detail + "; " if coarse.detail else "") + note)
 

@@ -63,14 +63,16 @@ def test_Ha_part_is_exact(make_trajectory):
     np.testing.assert_array_equal(L.Hb, 0.0)
 
 
-def _decaying_case(make_trajectory, h: float, lam: float = 0.8):
-    """a(t) = 0.05 e^{-lam t}: H = K a^2 exactly on the grid, so H' = -2 lam H; x' = sin t, N = 0."""
+def _decaying_case(make_trajectory, h: float, lam: float = 0.8, nussbaum: bool = True):
+    """a(t) = 0.05 e^{-lam t}: H = K a^2 exactly on the grid; x = 1 - cos t (x' = sin t), eta = 1."""
     t = np.arange(0.0, 4.0 + h / 2, h)
     a = 0.05 * np.exp(-lam * t)
     z, p, pd = sine_mode_field(0.05, t, a, -lam * a)
     zero = np.zeros_like(t)
-    traj = make_trajectory(t, z, p, pd, {"v1": zero, "v2": zero, "v3": zero, "eta": zero + 1.0, "N": zero,
-                                         "xdot": np.sin(t)}, s=1.0, dz=0.05)
+    x = 1.0 - np.cos(t) if nussbaum else zero
+    xdot = np.sin(t) if nussbaum else zero
+    traj = make_trajectory(t, z, p, pd, {"v1": zero, "v2": zero, "v3": zero, "eta": zero + 1.0,
+                                         "x": x, "N": x * x * np.cos(x), "xdot": xdot}, s=1.0, dz=0.05)
     return t, traj
 
 
@@ -85,23 +87,49 @@ def test_time_derivative_error_estimate_bounds_the_actual_error(make_trajectory)
         assert np.all(actual[interior] >= 0.5 * err[interior] - 1e-15)
 
 
+def _exact_interval_margins(t, H0, lam, sg, r0, nussbaum=True):
+    """(54) averaged over each [t_k, t_k+1] with exact integrals (scipy quad for the Nussbaum term)."""
+    from scipy.integrate import quad
+
+    out = []
+    for t0, t1 in zip(t[:-1], t[1:]):
+        h = t1 - t0
+        H_a, H_b = H0 * math.exp(-2 * lam * t0), H0 * math.exp(-2 * lam * t1)
+        mean_H = (H_a - H_b) / (2 * lam * h)
+        if nussbaum:
+            g = quad(lambda tau: ((1 - math.cos(tau)) ** 2 * math.cos(1 - math.cos(tau)) - 1) * math.sin(tau),
+                     t0, t1, epsabs=1e-14, epsrel=1e-13)[0] / h
+        else:
+            g = 0.0
+        out.append(-((H_b - H_a) / h + sg * mean_H - g - r0))
+    return np.array(out)
+
+
 def test_54_margin_on_a_synthetic_case_with_known_derivative(make_trajectory):
     design = Design(PLANT, GAINS)
-    cset = condition_set("sharpened")
-    v = cset.values(PLANT, GAINS, AUX, exact=False)
+    v = condition_set("sharpened").values(PLANT, GAINS, AUX, exact=False)
     choice = PointChoice("sharpened", AUX, "given")
     sg, r0 = float(sigma(v)), float(v.D) ** 2
-    for h, tol in ((0.01, 2e-7), (0.005, 5e-8)):
+    gaps = []
+    for h in (0.02, 0.01):
         t, traj = _decaying_case(make_trajectory, h)
         H = lyapunov_functional(traj, PLANT, GAINS, AUX).H
-        nussbaum = -np.sin(t)              # (eta N - 1) x' / omega_x with N = 0, x' = sin t
-        exact = -(-1.6 * H + sg * H - nussbaum - r0)
+        exact = _exact_interval_margins(t, float(H[0]), 0.8, sg, r0)
         result = validate_trajectory(traj, design, choice)
         c54 = result.check("(54)")
-        assert c54.margin == pytest.approx(exact.min(), abs=tol)
-        assert abs(c54.margin - exact.min()) <= 3 * c54.error_estimate + 1e-12
-        assert c54.worst_time == pytest.approx(t[np.argmin(exact)], abs=2 * h)
+        computed = result.series["margin:(54)"]
+        assert c54.margin == pytest.approx(exact.min(), abs=3 * c54.error_estimate + 1e-13)
+        assert abs(c54.margin - exact.min()) <= sg * float(H[0]) * (1.6 * h) ** 2 / 12 * 1.01
+        assert c54.worst_time == pytest.approx(0.5 * (t[1:] + t[:-1])[np.argmin(exact)], abs=2 * h)
         assert c54.verdict == ("holds" if exact.min() >= 0 else "violated")
+        assert computed.shape == exact.shape
+        # the averaged form tends to the pointwise (54) margin at the midpoints
+        tm = 0.5 * (t[1:] + t[:-1])
+        Hm = float(H[0]) * np.exp(-1.6 * tm)
+        xm = 1 - np.cos(tm)
+        pointwise = -(-1.6 * Hm + sg * Hm - (xm * xm * np.cos(xm) - 1) * np.sin(tm) - r0)
+        gaps.append(float(np.max(np.abs(exact - pointwise))))
+    assert gaps[1] < gaps[0] / 3.5          # second order at the midpoints
 
 
 def test_54_detects_a_violation_of_known_size(make_trajectory):
@@ -111,10 +139,9 @@ def test_54_detects_a_violation_of_known_size(make_trajectory):
     v = condition_set("sharpened").values(PLANT, GAINS, AUX, exact=False)
     lam = 0.05
     assert 2 * lam < float(sigma(v))
-    t, traj = _decaying_case(make_trajectory, 0.01, lam=lam)
-    traj.signals["xdot"][:] = 0.0
+    t, traj = _decaying_case(make_trajectory, 0.01, lam=lam, nussbaum=False)
     H = lyapunov_functional(traj, PLANT, GAINS, AUX).H
-    exact = -(-2 * lam * H + float(sigma(v)) * H + 1.0 * 0.0)   # nussbaum term: (0 - 1) * 0
+    exact = _exact_interval_margins(t, float(H[0]), lam, float(sigma(v)), 0.0, nussbaum=False)
     c54 = validate_trajectory(traj, design, choice).check("(54)")
     assert exact.min() < 0
     assert c54.verdict == "violated"
