@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from ._gamma2 import gamma2_and_partials
 
-__all__ = ["ControllerConstants", "saturation", "saturation_slope", "nussbaum", "control_law",
+__all__ = ["ControllerConstants", "saturation", "saturation_slope", "nussbaum", "control_law", "control_law_given_u",
            "CONTROL_OUTPUTS"]
 
 #: Names of the values returned by :func:`control_law`, in order.
@@ -83,9 +83,18 @@ def nussbaum(x: float) -> float:
 @njit(cache=True)
 def control_law(y1: float, y2: float, w: float, wd: float, wdd: float, ub: float, x: float,
                 consts: NDArray[np.float64]) -> tuple:
+    """Evaluate (7)-(9), (12), (16), (20)-(25) at one instant (see :func:`control_law_given_u`)."""
+    return control_law_given_u(y1, y2, w, wd, wdd, ub, x, consts[5] * math.tanh(ub / consts[5]), consts)
+
+
+@njit(cache=True)
+def control_law_given_u(y1: float, y2: float, w: float, wd: float, wdd: float, ub: float, x: float, u: float,
+                        consts: NDArray[np.float64]) -> tuple:
     """Evaluate (7)-(9), (12), (16), (20)-(25) at one instant.
 
-    ``consts`` is :meth:`ControllerConstants.as_array`.  Returns the values named in
+    ``consts`` is :meth:`ControllerConstants.as_array`; ``u`` = uo(ub) (4), computed once by the
+    caller.  eta (21) is evaluated as 1 - (u/uM)^2, which equals 4/(e^r + e^-r)^2 = 1/cosh^2(r),
+    r = ub/uM, and costs no further exponential.  Returns the values named in
     :data:`CONTROL_OUTPUTS`:
 
     * v1 = y1 (7), v2 = y2 - gamma1 (8), v3 = uo(ub) - gamma2 (9);
@@ -111,10 +120,10 @@ def control_law(y1: float, y2: float, w: float, wd: float, wdd: float, ub: float
     v2 = y2 - gamma1
     gamma2, dg2_dy1, dg2_dy2, dg2_dw, dg2_dwd = gamma2_and_partials(y1, y2, w, wd, k1, k2, k3, B,
                                                                     T, M)
-    u = saturation(ub, uM)
     v3 = u - gamma2
     mu = dg2_dy2 * (u - T * w) + M * dg2_dy1 * y2 + M * dg2_dw * wd + M * dg2_dwd * wdd
-    eta = saturation_slope(ub, uM)
+    tanh_r = u / uM
+    eta = 1.0 - tanh_r * tanh_r
     epsbar = (eta * kappa * ub + mu / M - k4 * v3 / M - v2 / M
               - dg2_dy2 * dg2_dy2 * v3 / (2.0 * M))
     N = nussbaum(x)

@@ -60,7 +60,7 @@ from numba import njit, prange
 from numpy.typing import NDArray
 from scipy.linalg import eigvalsh_tridiagonal
 
-from .control import CONTROL_OUTPUTS, control_law
+from .control import CONTROL_OUTPUTS, control_law, control_law_given_u
 from .grid import Grid
 
 __all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STATUS_NONFINITE",
@@ -275,7 +275,7 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
         else:
             rec[6] = ub
             rec[7] = x
-            out = control_law(y1, y2, w, wd, wdd, ub, x, consts)
+            out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u, consts)
             for j in range(len(out)):
                 rec[8 + j] = out[j]
             ubdot = out[14]

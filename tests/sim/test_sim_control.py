@@ -19,6 +19,10 @@ CONSTS = ControllerConstants(kappa=8.0, k1=3.0, k2=1.0, k3=6.5, k4=6.5, uM=0.25,
 
 
 def test_generated_module_is_up_to_date() -> None:
+    """Regenerating gives the committed file (with the sympy that wrote it; other versions may
+    print the same expressions differently, and the numeric tests below cover them)."""
+    if symbolic.generated_with() != sp.__version__:
+        pytest.skip(f"generated with sympy {symbolic.generated_with()}, running {sp.__version__}")
     assert symbolic.GENERATED_PATH.read_text() == symbolic.generate_source()
 
 
