@@ -28,11 +28,12 @@ import numpy as np
 
 from stabcheck.params import Gains, Plant
 
+from .grid import Grid
 from .monitors import compute_monitors
-from .run import simulate
+from .run import paper_initial_deflection, simulate, simulate_ensemble
 from .trajectory import Trajectory
 
-__all__ = ["convergence_study", "ConvergenceReport", "Ladder", "QUANTITIES"]
+__all__ = ["convergence_study", "ConvergenceReport", "Ladder", "QUANTITIES", "PerturbationStatistics"]
 
 #: Quantities compared: the tip deflection, the input, the command, the Nussbaum state, the field.
 QUANTITIES = ("p_s", "u", "ub", "x", "p_field")
@@ -74,6 +75,32 @@ class Ladder:
 
 
 @dataclass(frozen=True)
+class PerturbationStatistics:
+    """Monitors of an ensemble of runs whose p(z,0) is perturbed by a relative ``size`` at one (dt, dz).
+
+    For a chaotic closed loop single trajectories do not converge, but these
+    statistics can: they are what a refinement study of such a loop should compare.
+    """
+
+    dt: float
+    dz: float
+    runs: int
+    size: float
+    left_barrier_fraction: float
+    non_finite_fraction: float
+    ok_fraction: float
+    stop_time_min: float
+    stop_time_median: float
+    stop_time_max: float
+    saturated_fraction_min: float
+    max_abs_ub_median: float
+    verdict_counts: dict[str, int]
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass(frozen=True)
 class ConvergenceReport:
     """The study's result; ``converged`` is True only when both ladders converge."""
 
@@ -83,6 +110,7 @@ class ConvergenceReport:
     verdicts_agree: bool
     verdict_codes: tuple[str, ...]
     settings: dict[str, Any] = field(default_factory=dict)
+    perturbations: tuple[PerturbationStatistics, ...] = ()
 
     @property
     def summary(self) -> str:
@@ -94,12 +122,19 @@ class ConvergenceReport:
             lines.append(f"  (the monitors' verdict is the same in every run: {self.verdict_codes[0]})")
         else:
             lines.append(f"  (the monitors' verdicts differ between runs: {', '.join(self.verdict_codes)})")
+        for st in self.perturbations:
+            lines.append(f"  perturbed ensemble at dt = {st.dt:g}, dz = {st.dz:g} ({st.runs} runs, relative size "
+                         f"{st.size:g}): {100 * st.left_barrier_fraction:.0f}% leave |p(s,t)| < B "
+                         f"(stop times {st.stop_time_min:.3g}-{st.stop_time_max:.3g} s, median "
+                         f"{st.stop_time_median:.3g}), {100 * st.ok_fraction:.0f}% ok, saturated >= "
+                         f"{100 * st.saturated_fraction_min:.1f}% of the time")
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
         return {"converged": self.converged, "summary": self.summary, "verdicts_agree": self.verdicts_agree,
                 "verdict_codes": list(self.verdict_codes), "settings": self.settings,
-                "time_refinement": self.time.to_dict(), "space_refinement": self.space.to_dict()}
+                "time_refinement": self.time.to_dict(), "space_refinement": self.space.to_dict(),
+                "perturbations": [p.to_dict() for p in self.perturbations]}
 
 
 def _run_summary(traj: Trajectory) -> dict[str, Any]:
@@ -160,6 +195,7 @@ def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], 
 def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float = 0.05, levels: int = 3,
                       t_end: float = 20.0, sample_interval: float = 0.01, rtol: float = 1e-2,
                       min_ratio: float = 1.5, time_tolerance: float | None = None, noise_floor: float = 1e-6,
+                      perturbations: int = 0, perturbation_size: float = 1e-9, seed: int = 2020,
                       progress: Callable[[float], None] | None = None, **run_kwargs: Any) -> ConvergenceReport:
     """Run the two ladders (``levels`` runs each, halving dt, then dz) and compare them.
 
@@ -167,6 +203,10 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
     ``sample_interval`` must be a multiple of the base dt.  ``time_tolerance`` for stop
     times defaults to 10 base steps.  Differences below ``noise_floor`` times a quantity's
     size are at the level of accumulated round-off: they need not shrink.
+
+    ``perturbations`` > 0 also runs, at each of the five (dt, dz), an ensemble of that many
+    runs with p(z,0) multiplied by 1 + ``perturbation_size`` * xi (xi uniform in [-1, 1],
+    seeded by ``seed``) and reports their statistics (:class:`PerturbationStatistics`).
     """
     if levels < 2:
         raise ValueError("a convergence study needs at least 2 levels")
@@ -196,10 +236,39 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
                           min_ratio, tol, noise_floor)
     space_ladder = _ladder("dz", tuple([dz] + [j[1] for j in jobs[levels:]]), space_trajs, base_nodes,
                            sample_interval, rtol, min_ratio, tol, noise_floor)
+    stats = tuple(_perturbed(plant, gains, step, spacing, t_end, sample_interval, perturbations, perturbation_size,
+                             seed, run_kwargs) for step, spacing in jobs) if perturbations > 0 else ()
     codes = tuple(r["verdict_code"] for r in time_ladder.runs + space_ladder.runs[1:])
     settings = {"dt": dt, "dz": dz, "levels": levels, "t_end": t_end, "sample_interval": sample_interval,
                 "rtol": rtol, "min_ratio": min_ratio, "time_tolerance": tol, "noise_floor": noise_floor,
+                "perturbations": perturbations, "perturbation_size": perturbation_size, "seed": seed,
                 "run_options": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))
                                 for k, v in run_kwargs.items()}}
     return ConvergenceReport(time_ladder.converged and space_ladder.converged, time_ladder, space_ladder,
-                             len(set(codes)) == 1, codes, settings)
+                             len(set(codes)) == 1, codes, settings, stats)
+
+
+def _perturbed(plant: Plant, gains: Gains, dt: float, dz: float, t_end: float, sample_interval: float, runs: int,
+               size: float, seed: int, run_kwargs: dict[str, Any]) -> PerturbationStatistics:
+    grid = Grid(float(plant.s), dz)
+    base = grid.sample(run_kwargs.get("p0") or paper_initial_deflection, "p0")
+    xi = np.random.default_rng(seed).uniform(-1.0, 1.0, runs)
+    p0s = base[None, :] * (1.0 + size * xi[:, None])
+    kwargs = {k: v for k, v in run_kwargs.items() if k not in ("p0", "pdot0", "disturbance", "x0", "ub0", "source")}
+    ens = simulate_ensemble(plant, gains, p0s=p0s, pdot0s=run_kwargs.get("pdot0"),
+                            disturbances=run_kwargs.get("disturbance"), x0s=run_kwargs.get("x0", 0.0),
+                            ub0s=run_kwargs.get("ub0", 0.0), t_end=t_end, dt=dt, dz=dz,
+                            store_every=int(round(sample_interval / dt)), **kwargs)
+    mons = ens.monitors()
+    stops = np.array([m.stop_time for m in mons])
+    counts: dict[str, int] = {}
+    for m in mons:
+        counts[m.verdict_code] = counts.get(m.verdict_code, 0) + 1
+    return PerturbationStatistics(
+        dt=dt, dz=dz, runs=runs, size=size,
+        left_barrier_fraction=float(np.mean([m.stop_reason == "left_barrier_domain" for m in mons])),
+        non_finite_fraction=float(np.mean([m.stop_reason == "non_finite" for m in mons])),
+        ok_fraction=float(np.mean([m.verdict_code == "ok" for m in mons])),
+        stop_time_min=float(stops.min()), stop_time_median=float(np.median(stops)), stop_time_max=float(stops.max()),
+        saturated_fraction_min=float(min(m.saturated_fraction for m in mons)),
+        max_abs_ub_median=float(np.median([m.max_abs_ub for m in mons])), verdict_counts=counts)

@@ -28,6 +28,11 @@ def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) ->
     study.add_argument("--rtol", type=float, default=1e-2,
                        help="converged when the two finest runs differ by at most rtol of each quantity's size "
                             "(default 1e-2)")
+    study.add_argument("--perturb", type=int, default=0, metavar="N",
+                       help="also run, at every resolution, N runs with p(z,0) perturbed by a relative "
+                            "--perturb-size and report their statistics (for chaotic loops; default 0)")
+    study.add_argument("--perturb-size", type=float, default=1e-9, metavar="EPS",
+                       help="relative size of the perturbations (default 1e-9)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,6 +48,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         report = convergence_study(plant, gains, dt=dt, dz=dz, levels=args.levels, t_end=t_end,
                                    sample_interval=args.sample_interval, rtol=args.rtol, free=args.free,
+                                   perturbations=args.perturb, perturbation_size=args.perturb_size,
                                    progress=bar, **kwargs)
     except (sim.SimulationError, sim.StabilityError, sim.GridError) as exc:
         raise CommandError(str(exc)) from None

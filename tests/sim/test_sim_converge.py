@@ -55,6 +55,22 @@ def test_paper_closed_loop_does_not_converge_and_misbehaves_at_every_resolution(
     json.dumps(report.to_dict(), allow_nan=False)
 
 
+def test_paper_closed_loop_statistics_survive_refinement() -> None:
+    """Perturbing p(z,0) by 1e-9 (relative) changes single runs completely, but at every one of the
+    five resolutions most perturbed runs leave the barrier and none is "ok".
+
+    Measured with 40 runs each: 82%, 80%, 80% (dt, dt/2, dt/4) and 90%, 80% (dz/2, dz/4) leave
+    |p(s,t)| < B within 20 s; saturated at least 99.4% of the time in every run.
+    """
+    report = convergence_study(PAPER_PLANT, PAPER_GAINS, t_end=20.0, perturbations=8)
+    assert len(report.perturbations) == 5
+    for stats in report.perturbations:
+        assert stats.runs == 8 and stats.ok_fraction == 0.0
+        assert stats.left_barrier_fraction >= 0.5
+        assert stats.saturated_fraction_min > 0.99
+    assert "perturbed ensemble" in report.summary
+
+
 def test_report_differences_are_what_they_say() -> None:
     report = convergence_study(PAPER_PLANT, PAPER_GAINS, free=True, t_end=1.0, levels=2)
     a = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, t_end=1.0, store_every=100)
