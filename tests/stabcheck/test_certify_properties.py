@@ -1,0 +1,130 @@
+"""Properties of the certified verdicts over random plants and gains, in every mode.
+
+(i)   a feasible verdict's point satisfies every condition exactly (check_point, and an
+      independent transcription of the printed formulas);
+(ii)  the verdict equals the exact elimination's;
+(iii) the solver's t* > 0 iff the elimination says feasible -- except in the band
+      |t*| < 1e-6, where the solver's tolerance cannot decide the sign and only (ii) is asserted;
+(iv)  every infeasibility certificate checks: the subset is infeasible per the elimination, it
+      is a smallest one, and each "without X" witness satisfies the remaining conditions exactly;
+(v)   a reported optimum (decay-rate, bound) is not improved by small feasible perturbations.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction as Fr
+
+import numpy as np
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
+
+from stabcheck.certify import certify, check_point, smallest_infeasible_subsets
+from stabcheck.conditions import CONDITION_NAMES, condition_set
+from stabcheck.constants import LemmaConstants
+from stabcheck.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design
+from stabcheck.reduction import decide
+from stabcheck.search import feasibility_program
+
+from _sc_independent import designs, printed, printed_ok
+
+
+@given(designs())
+@example(("paper", PAPER_PLANT, PAPER_GAINS))
+@example(("sharpened", PAPER_PLANT, PAPER_GAINS))
+@example(("paper", PAPER_PLANT, PAPER_GAINS.replace(k1="1.999")))
+def test_verdict_point_and_solver_sign(design):
+    mode, plant, g = design
+    cs = condition_set(mode)
+    result = certify(Design(plant, g), mode, with_iis=False, with_remedy=False)
+    red = decide(cs, plant, g)
+    # (ii)
+    assert result.feasible == red.feasible
+    assert result.reduction.feasible == red.feasible
+    # (iii)
+    t = result.solver_min_slack
+    assert abs(t - feasibility_program().solve(cs, plant, g).min_slack) <= 1e-9  # deterministic re-solve
+    if abs(t) >= 1e-6:
+        assert (t > 0) == red.feasible, (t, red.reason)
+    # (i)
+    if result.feasible:
+        aux = result.point.aux
+        again = check_point(cs, plant, g, aux)
+        assert again.ok and result.point.ok
+        assert printed_ok(mode, plant, g, aux), {k: v for k, (v, _) in printed(mode, plant, g, aux).items()}
+        assert result.point.slacks == again.slacks
+        # the exact min slack cannot exceed the solver's supremum (beyond its tolerance)
+        assert float(result.point.min_slack) <= t + 1e-6
+        c = result.constants
+        assert c is not None and 0 < c.varpi < 1 and c.sigma > 0 and c.sigma1 == 1 - c.varpi
+    else:
+        assert result.constants is None
+
+
+@settings(max_examples=10)
+@given(designs(near_boundary=True))
+@example(("paper", PAPER_PLANT, PAPER_GAINS))
+@example(("corrected", PAPER_PLANT.replace(s=2), PAPER_GAINS.replace(k1="0.75")))
+def test_infeasibility_certificate(design):
+    """(iv)"""
+    mode, plant, g = design
+    cs = condition_set(mode)
+    result = certify(Design(plant, g), mode, with_iis=True, with_remedy=False)
+    if result.feasible:
+        assert result.iis is None
+        return
+    iis = result.iis
+    assert iis is not None
+    names = iis.names
+    assert not decide(cs, plant, g, names).feasible
+    assert not iis.certificate.feasible and iis.certificate.subset == names
+    assert names in smallest_infeasible_subsets(cs, plant, g)
+    assert result.to_dict()["infeasible_subset"] == list(names)
+    for dropped in names:
+        rest = tuple(n for n in names if n != dropped)
+        assert decide(cs, plant, g, rest).feasible, f"{names} is not irreducible: without {dropped}"
+        aux = iis.witnesses[dropped]
+        if aux is None:  # allowed only if the solver cannot see the point (t* in the band)
+            t = feasibility_program(rest).solve(cs, plant, g).min_slack
+            assert t < 1e-6, f"witness without {dropped} missing although t* = {t}"
+            continue
+        assert check_point(cs, plant, g, aux, rest).ok
+        mine = printed(mode, plant, g, aux)
+        assert all((mine[n][0] > 0) if mine[n][1] else (mine[n][0] >= 0) for n in rest)
+
+
+def _objective(cs, plant, g, aux, objective):
+    v = cs.values(plant, g, aux, exact=True)
+    c = LemmaConstants.at(v)
+    return c.sigma if objective == "decay-rate" else -c.ultimate_coefficient  # larger is better
+
+
+@settings(max_examples=8)
+@given(designs(near_boundary=False), st.sampled_from(["decay-rate", "bound"]), st.integers(0, 2 ** 32 - 1))
+@example(("sharpened", PAPER_PLANT, PAPER_GAINS), "decay-rate", 0)
+@example(("sharpened", PAPER_PLANT, PAPER_GAINS), "bound", 0)
+@example(("paper", PAPER_PLANT, PAPER_GAINS.replace(k1="1.5")), "bound", 0)
+@example(("paper", PAPER_PLANT, PAPER_GAINS.replace(k1="1")), "bound", 0)
+def test_optimum_not_improved_by_perturbation(design, objective, seed):
+    """(v) Perturbing the certified optimum by relative 1e-6..1e-2 never beats the solver's
+    optimum by more than 1e-6 relative, and the certified (exactly checked) value is within
+    1e-4 of the solver's (what exact rounding may cost)."""
+    mode, plant, g = design
+    cs = condition_set(mode)
+    if not decide(cs, plant, g).feasible:
+        return
+    result = certify(Design(plant, g), mode, objective, with_iis=False, with_remedy=False)
+    aux = result.point.aux
+    best = _objective(cs, plant, g, aux, objective)
+    solver = result.outer_search["solver_value"]
+    solver = solver if objective == "decay-rate" else -solver
+    assert abs(float(best) - solver) <= 1e-4 * abs(solver), (float(best), solver)
+    assert float(result.objective_value) == abs(float(best))
+    rng = np.random.default_rng(seed)
+    for scale in (1e-6, 1e-4, 1e-2):
+        for _ in range(15):
+            factors = np.exp(rng.normal(0.0, scale, 6))
+            pert = Auxiliary(**{k: getattr(aux, k) * Fr(float(f)) for k, f in zip(AUX_FIELDS, factors)})
+            if not check_point(cs, plant, g, pert).ok:
+                continue
+            value = float(_objective(cs, plant, g, pert, objective))
+            assert value <= solver + 1e-6 * abs(solver), (scale, value, solver)
