@@ -135,6 +135,10 @@ def is_zero(expr: sp.Expr) -> bool:
     reduced = sp.cancel(sp.expand(expr))
     if reduced == 0:
         return True
+    transcendental = reduced.atoms(sp.Function, sp.Derivative) or any(
+        not (a.exp.is_Integer) for a in reduced.atoms(sp.Pow))
+    if not transcendental:
+        return False          # a nonzero rational function after cancel
     return sp.simplify(reduced) == 0
 
 
@@ -178,7 +182,7 @@ def certify(lesser: sp.Expr, greater: sp.Expr, terms: tuple[Term, ...] | list[Te
     residual = sp.sympify(slack - total).subs(subs)
     ok_residual = is_zero(residual)
     return Certificate(ok=ok_residual and not negative,
-                       residual=sp.Integer(0) if ok_residual else sp.simplify(residual),
+                       residual=sp.Integer(0) if ok_residual else sp.cancel(sp.expand(residual)),
                        negative_coefficients=tuple(negative), conditions=tuple(conditions),
                        facts=tuple(facts))
 
@@ -188,7 +192,7 @@ def certify_identity(lhs: sp.Expr, rhs: sp.Expr,
     """Check ``lhs = rhs`` (after ``substitutions``)."""
     residual = (sp.sympify(lhs) - sp.sympify(rhs)).subs(dict(substitutions or {}))
     ok = is_zero(residual)
-    return Certificate(ok=ok, residual=sp.Integer(0) if ok else sp.simplify(residual), identity=True)
+    return Certificate(ok=ok, residual=sp.Integer(0) if ok else sp.cancel(sp.expand(residual)), identity=True)
 
 
 @dataclass(frozen=True)
