@@ -347,6 +347,13 @@ def search_varpi(cset: ConditionSet, plant: Plant, gains: Gains, objective: str,
     # Grid dense near 0 and 1, where the optimum often sits.
     u = np.linspace(0.0, 1.0, grid + 2)[1:-1]
     grid_values = 0.5 - 0.5 * np.cos(np.pi * u)
+
+    def score(value: float, varpi: float) -> float:
+        # "bound": the program maximises zeta sigma3 for a fixed varpi, but
+        # K = 2 s (1 + varpi) / (T (1 - varpi) zeta sigma3) also depends on varpi,
+        # so varpi is ranked by zeta sigma3 (1 - varpi) / (1 + varpi) = 2 s / (T K).
+        return value if objective == "decay-rate" else value * (1 - varpi) / (1 + varpi)
+
     results: list[tuple[float, float, dict[str, float]]] = []
     for varpi in grid_values:
         out = program.solve(cset, plant, gains, float(varpi))
@@ -354,17 +361,17 @@ def search_varpi(cset: ConditionSet, plant: Plant, gains: Gains, objective: str,
             results.append((out[0], float(varpi), out[1]))
     if not results:
         return None
-    best_value, best_varpi, best_point = max(results, key=lambda r: r[0])
+    best_value, best_varpi, best_point = max(results, key=lambda r: score(r[0], r[1]))
     idx = int(np.argmin(np.abs(grid_values - best_varpi)))
     lo = float(grid_values[idx - 1]) if idx > 0 else best_varpi / 2
     hi = float(grid_values[idx + 1]) if idx + 1 < len(grid_values) else (1 + best_varpi) / 2
 
     def negative(v: float) -> float:
         out = program.solve(cset, plant, gains, v)
-        return -out[0] if out is not None else 0.0
+        return -score(out[0], v) if out is not None else 0.0
 
     refined = minimize_scalar(negative, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7})
-    if -refined.fun > best_value:
+    if -refined.fun > score(best_value, best_varpi):
         out = program.solve(cset, plant, gains, float(refined.x))
         if out is not None:
             best_value, best_varpi, best_point = out[0], float(refined.x), out[1]
