@@ -24,6 +24,27 @@ MONITOR_HEADER = ["run", "max \\|p(s,t)\\|", "first breach of B [s]", "max \\|u\
 
 
 @register_section
+def section_proofs(ctx: Context) -> Section:
+    import proofs
+
+    ctx.progress("proof audit (sympy)")
+    steps = proofs.run_audit()
+    counts = proofs.summary()
+    rows = [[f"`{r.step}`", f"**{r.status.value}**" if r.status.value != "verified" else r.status.value,
+             r.reason.replace("|", "\\|")] for r in steps]
+    flagged = [r for r in steps if r.status.value != "verified"]
+    body = ("Every step of Section III re-derived by computation (`python -m proofs`): identities simplified "
+            "to zero with sympy, inequalities certified as explicit sums of nonnegative terms, every error "
+            "backed by a counterexample that a test evaluates. The misprints and errors, with the printed "
+            "form, the evidence and the corrected form, are in [the errata](errata.md).\n\n"
+            + ", ".join(f"{n} {k}" for k, n in counts.items()) + ".\n\n"
+            + _table(["step", "status", "reason"], rows)
+            + "\n\nNot verified: " + "; ".join(f"{r.step} ({r.status.value})" for r in flagged) + ".")
+    return Section("Proof audit", body, {"counts": counts,
+                                         "status": {r.step: r.status.value for r in steps}})
+
+
+@register_section
 def section_simulation(ctx: Context) -> Section:
     import sim
     from sim.monitors import compute_monitors
