@@ -98,3 +98,28 @@ def section_sensitivity(ctx: Context) -> Section:
             + f"\n\n{breached} of {len(numbers)} variants reach the constraint |p(s,t)| = B within "
             f"{s.t_end:g} s.")
     return Section("Sensitivity to what the paper leaves unstated", body, numbers)
+
+
+@register_section
+def section_convergence(ctx: Context) -> Section:
+    from sim.converge import convergence_study
+
+    s = ctx.settings
+    plant, gains = ctx.design.plant, ctx.design.gains
+    rows, numbers = [], {}
+    for label, free in (("free string", True), ("closed loop", False)):
+        ctx.progress(f"convergence study, {label}")
+        report = convergence_study(plant, gains, free=free, t_end=s.t_end,
+                                   perturbations=0 if (free or s.quick) else 8)
+        d = report.to_dict()
+        numbers[label] = {"converged": d["converged"], "verdict_codes": d["verdict_codes"],
+                          "verdicts_agree": d["verdicts_agree"]}
+        rows.append([label, "**yes**" if d["converged"] else "**no**", ", ".join(d["verdict_codes"]),
+                     d["summary"].replace("\n", "<br>").replace("|", "\\|")])
+    body = ("Each run repeated with Δt, Δt/2, Δt/4 (Δz fixed) and Δz, Δz/2, Δz/4 (Δt fixed); the verdict "
+            "says plainly whether the compared quantities (p(s,t), u, ub, x, the field) agree and shrink "
+            "(`python -m stabcheck converge --gains paper`).\n\n"
+            + _table(["run", "converged", "monitor verdict of each run", "what the study reports"], rows)
+            + "\n\nA closed loop whose pointwise trajectories do not converge can still have a verdict "
+            "that does not depend on the resolution; the column of monitor verdicts shows whether it does.")
+    return Section("Convergence under refinement", body, numbers)
