@@ -10,12 +10,18 @@ See ``docs/simulator.md`` for the scheme, its order, its stability limit and the
 verification results.
 """
 
-from .grid import Grid, GridError
-from .run import (DEFAULT_T_END, DEFAULT_UB0, DEFAULT_X0, Disturbance, DistributedLoad, Ensemble,
-                  SimulationError, paper_disturbance, paper_initial_deflection, simulate,
+from pathlib import Path as _Path
+
+from . import _cache_guard
+
+_cache_guard.refresh(_Path(__file__).resolve().parent)
+
+from .grid import Grid, GridError  # noqa: E402
+from .run import (DEFAULT_T_END, DEFAULT_UB0, DEFAULT_X0, Disturbance, DistributedLoad,  # noqa: E402
+                  Ensemble, SimulationError, paper_disturbance, paper_initial_deflection, simulate,
                   simulate_ensemble)
-from .scheme import StabilityError, stability_limit
-from .trajectory import Trajectory
+from .scheme import StabilityError, stability_limit  # noqa: E402
+from .trajectory import Trajectory  # noqa: E402
 
 __all__ = ["simulate", "simulate_ensemble", "Disturbance", "DistributedLoad", "Ensemble", "Trajectory",
            "Grid", "GridError", "SimulationError", "StabilityError", "stability_limit",
