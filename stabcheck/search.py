@@ -364,7 +364,9 @@ def search_varpi(cset: ConditionSet, plant: Plant, gains: Gains, objective: str,
     best_value, best_varpi, best_point = max(results, key=lambda r: score(r[0], r[1]))
     idx = int(np.argmin(np.abs(grid_values - best_varpi)))
     lo = float(grid_values[idx - 1]) if idx > 0 else best_varpi / 2
-    hi = float(grid_values[idx + 1]) if idx + 1 < len(grid_values) else (1 + best_varpi) / 2
+    # At the last grid point the supremum may lie at varpi -> 1 (decay-rate: sigma3/(1 + varpi)
+    # can increase all the way), so the bracket then reaches up to 1 - 1e-9.
+    hi = float(grid_values[idx + 1]) if idx + 1 < len(grid_values) else 1 - 1e-9
 
     def negative(v: float) -> float:
         out = program.solve(cset, plant, gains, v)
