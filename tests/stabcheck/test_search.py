@@ -1,0 +1,226 @@
+"""The convex search: DPP, re-solve = fresh build, and an independent non-convex global
+cross-check (differential evolution on the raw conditions) of the feasibility, decay-rate and
+bound optima."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from fractions import Fraction as Fr
+
+import numpy as np
+import pytest
+from scipy.optimize import differential_evolution, minimize
+
+from stabcheck.certify import certify
+from stabcheck.conditions import CONDITION_NAMES, CONDITIONS, condition_set
+from stabcheck.constants import sigma, ultimate_coefficient
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design, Gains, Plant
+from stabcheck.reduction import decide
+from stabcheck.search import FeasibilityProgram, RateProgram, feasibility_program, search_varpi
+
+P, G = PAPER_PLANT, PAPER_GAINS
+NAMES = ("zeta", "beta", "chi1", "chi2", "chi3", "chi4")
+
+
+def test_every_problem_is_dpp():
+    subsets = [None, ("(45)", "(46)", "(47)", "lemma3"), ("(47)",), ("(48)", "(49)"),
+               tuple(n for n in CONDITION_NAMES if n != "(46)")]
+    for subset in subsets:
+        prog = FeasibilityProgram(subset)
+        assert prog.is_dpp() and prog.problem.is_dpp(), subset
+        assert prog.problem.is_dcp()
+    for objective in ("decay-rate", "bound"):
+        prog = RateProgram(objective)
+        assert prog.is_dpp() and prog.problem.is_dpp() and prog.problem.is_dcp(), objective
+    with pytest.raises(ValueError, match="objective"):
+        RateProgram("fastest")
+
+
+DESIGNS = [("paper", P, G), ("sharpened", P, G), ("paper", P, G.replace(k1="1.5")),
+           ("corrected", P.replace(s=2), G.replace(k1="0.4")),
+           ("sharpened", P.replace(s="3.1", T=12, m="0.7"), G.replace(k1=7, k3=2))]
+
+
+def test_resolve_equals_fresh_build():
+    shared = FeasibilityProgram()
+    for order in (DESIGNS, DESIGNS[::-1]):
+        for mode, plant, g in order:
+            cs = condition_set(mode)
+            a = shared.solve(cs, plant, g)
+            b = FeasibilityProgram().solve(cs, plant, g)
+            assert math.isclose(a.min_slack, b.min_slack, rel_tol=1e-7, abs_tol=1e-9), (mode, plant, g)
+    rate = {o: RateProgram(o) for o in ("decay-rate", "bound")}
+    for mode, plant, g in DESIGNS[::-1] + DESIGNS:
+        cs = condition_set(mode)
+        for objective, prog in rate.items():
+            for varpi in (0.1, 0.5, 0.85):
+                a = prog.solve(cs, plant, g, varpi)
+                b = RateProgram(objective).solve(cs, plant, g, varpi)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert math.isclose(a[0], b[0], rel_tol=1e-6), (objective, varpi, a[0], b[0])
+
+
+def test_cached_program_is_built_once():
+    assert feasibility_program() is feasibility_program(CONDITION_NAMES)
+    assert feasibility_program(("(47)",)) is feasibility_program(("(47)",))
+
+
+# --- differential evolution on the raw conditions -------------------------------------
+
+def _float_values(cs, plant, g):
+    return cs.values(plant, g, None, exact=False)
+
+
+def _vector_slacks(base, X):
+    """Normalised slacks of stabcheck.conditions at the columns of X (log-parameters, 6 x n).
+
+    The condition objects are evaluated on numpy arrays directly; only Lemma 3's raw
+    value uses the Python min of two numbers, so it is vectorised here the same way."""
+    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X))))
+    rows = []
+    for c in CONDITIONS:
+        if c.name == "lemma3":
+            rows.append(np.minimum(v.omega * v.beta, v.zeta - v.omega * v.beta) / c.scale(v))
+        else:
+            rows.append(np.broadcast_to(c.slack(v), X.shape[1:]))
+    return np.vstack(rows)
+
+
+def _scalar_min_slack(base, x):
+    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(x).tolist())))
+    return min(c.slack(v) for c in CONDITIONS)
+
+
+def _de(cost_vec, cost_scalar, seed, maxiter):
+    res = differential_evolution(cost_vec, [(-9.0, 7.0)] * 6, seed=seed, maxiter=maxiter, popsize=12,
+                                 tol=1e-12, polish=False, init="sobol", vectorized=True,
+                                 updating="deferred")
+    loc = minimize(cost_scalar, res.x, method="Nelder-Mead",
+                   options={"maxiter": 3000, "xatol": 1e-11, "fatol": 1e-14})
+    return (res.x, res.fun) if res.fun <= loc.fun else (loc.x, loc.fun)
+
+
+def _de_min_slack(cs, plant, g, seed):
+    """max over log-parameters of the minimum normalised slack, by DE + Nelder-Mead polish."""
+    base = _float_values(cs, plant, g)
+    x, f = _de(lambda X: -_vector_slacks(base, X).min(axis=0),
+               lambda x: -_scalar_min_slack(base, x), seed, maxiter=300)
+    # the optimum reported is the scalar (non-vectorised) evaluation at the final point
+    assert math.isclose(-f, _scalar_min_slack(base, x), rel_tol=1e-9, abs_tol=1e-12)
+    return _scalar_min_slack(base, x)
+
+
+def _objective_vec(base, X, objective):
+    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X))))
+    worst = _vector_slacks(base, X).min(axis=0)
+    zt = v.zeta * v.T
+    a = np.abs(v.beta * v.T - 1)
+    tau1 = v.k1 + zt * v.k1 ** 2 / 2 - zt * v.k1 * v.chi2 / 2 - v.k1 * zt / (2 * v.chi1) - a / (2 * v.chi4)
+    tau2 = v.beta * v.T - v.beta * v.chi3 * v.c * v.y * v.C
+    tau3 = v.c * v.zeta - v.beta * v.m - v.beta * v.c * v.y / v.chi3
+    s3 = np.minimum.reduce([2 * tau1, np.full_like(tau1, 2 * (v.k2 - 0.5) / v.M),
+                            np.full_like(tau1, 2 * v.k4 / v.M), 2 * tau2 / (zt), 2 * tau3 / (v.zeta * v.m)])
+    varpi = v.omega * v.beta / v.zeta
+    sig = s3 / (1 + varpi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        value = -sig if objective == "decay-rate" else 2 * v.s / (v.zeta * (1 - varpi) * v.T * sig)
+    return np.where(worst > 0, value, 1e6 - 1e3 * worst)
+
+
+def _de_objective(cs, plant, g, objective, seed):
+    """Best sigma (decay-rate) or K (bound) over points satisfying every condition (float)."""
+    base = _float_values(cs, plant, g)
+
+    def scalar(x):
+        v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(x).tolist())))
+        worst = min(c.slack(v) for c in CONDITIONS)
+        if worst <= 0:
+            return 1e6 - 1e3 * worst
+        return -sigma(v) if objective == "decay-rate" else ultimate_coefficient(v)
+
+    x, f = _de(lambda X: _objective_vec(base, X, objective), scalar, seed, maxiter=300)
+    best = scalar(x)  # stabcheck.constants' own sigma / K at the final point
+    if best >= 1e5:
+        return None
+    return -best if objective == "decay-rate" else best
+
+
+RNG = np.random.default_rng(2020)
+
+
+def _random_design(i):
+    r = np.random.default_rng(1000 + i)
+    u = lambda lo, hi: Fr(str(round(float(r.uniform(lo, hi)), 3)))  # noqa: E731
+    plant = Plant(s=u(0.2, 4), c=u(0.05, 2), m=u(0.02, 2), T=u(0.5, 20), M=u(0.2, 5), D="0.1")
+    gains = G.replace(k1=u(0.05, 3), k2=u(0.6, 5), k3=u(0.1, 20), k4=u(0.1, 20))
+    return ["paper", "corrected", "sharpened"][i % 3], plant, gains
+
+
+DE_CASES = ([("paper", P, G), ("corrected", P, G), ("sharpened", P, G),
+             ("paper", P, G.replace(k1="1.5")), ("paper", P, G.replace(k1="1.99")),
+             ("paper", P, G.replace(k1="2.01"))]
+            + [_random_design(i) for i in range(4)])
+GAPS: dict[str, float] = {}
+
+
+@pytest.mark.parametrize("case", range(len(DE_CASES)))
+def test_de_does_not_beat_the_convex_optimum(case):
+    mode, plant, g = DE_CASES[case]
+    cs = condition_set(mode)
+    t_star = feasibility_program().solve(cs, plant, g).min_slack
+    start = time.perf_counter()
+    de = _de_min_slack(cs, plant, g, seed=case)
+    elapsed = time.perf_counter() - start
+    GAPS[f"{mode} {g.k1}"] = t_star - de
+    print(f"\n[DE feasibility] {mode:9s} k1={float(g.k1):<6g} t*={t_star:+.9f} DE={de:+.9f} "
+          f"gap={t_star - de:.2e} ({elapsed:.1f}s)")
+    # the convex program is exact: no point does better than its optimum
+    assert de <= t_star + 1e-6
+    # DE is reliable enough here to come close; the verdicts agree whenever |t*| is not tiny
+    assert de >= t_star - max(5e-3, 0.05 * abs(t_star))
+    if abs(t_star) > 1e-3:
+        assert (de > 0) == (t_star > 0) == decide(cs, plant, g).feasible
+
+
+OPT_CASES = [("sharpened", P, G), ("paper", P, G.replace(k1="1.5")), ("paper", P, G.replace(k1=1)),
+             ("corrected", P.replace(s=2), G.replace(k1="0.4"))]
+
+
+@pytest.mark.parametrize("case", range(len(OPT_CASES)))
+@pytest.mark.parametrize("objective", ["decay-rate", "bound"])
+def test_de_does_not_beat_the_certified_objective(case, objective):
+    """The certified sigma (K) must be at least (at most) what DE finds on the raw conditions,
+    up to 1e-3 relative, and DE must not beat the solver's optimum beyond 1e-6 relative.
+
+    Regression: with k1 = 1.5 (paper mode) the bound objective reported K = 68.4 although
+    K = 59.3645 is attainable (the outer search ranked varpi by zeta sigma3, not 1/K)."""
+    mode, plant, g = OPT_CASES[case]
+    cs = condition_set(mode)
+    result = certify(Design(plant, g), mode, objective, with_iis=False, with_remedy=False)
+    assert result.feasible
+    certified = float(result.objective_value)
+    solver = result.outer_search["solver_value"]
+    de = _de_objective(cs, plant, g, objective, seed=case)
+    assert de is not None
+    print(f"\n[DE {objective}] {mode:9s} k1={float(g.k1):<5g} certified={certified:.9g} "
+          f"solver={solver:.9g} DE={de:.9g}")
+    if objective == "decay-rate":
+        assert de <= solver * (1 + 1e-6)
+        assert certified >= de * (1 - 1e-3)
+    else:
+        assert de >= solver * (1 - 1e-6)
+        assert certified <= de * (1 + 1e-3)
+
+
+def test_bound_objective_regression_k1_1_5():
+    cs = condition_set("paper")
+    g = G.replace(k1="1.5")
+    result = certify(Design(P, g), "paper", "bound", with_iis=False, with_remedy=False)
+    K = float(result.objective_value)
+    assert K < 59.37, K          # was 68.4 before the fix
+    assert K > 59.36             # DE's best: 59.3645
+    found = search_varpi(cs, P, g, "bound")
+    assert found is not None and abs(found.varpi - 0.853) < 5e-3
