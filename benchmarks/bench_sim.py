@@ -67,7 +67,9 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=5, help="repeats of the single-run timing (default 5)")
     args = parser.parse_args()
 
-    print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}, {numba.get_num_threads()} threads")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"machine: {os.cpu_count()} cores, numba {numba.__version__}, {numba.get_num_threads()} threads, "
+          f"load average {load:.2f} at start (wall times include other processes' use of the cores)")
     w0 = time.perf_counter()
     sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.01)
     sim.simulate_ensemble(PAPER_PLANT, PAPER_GAINS, p0s=[lambda z: 0.01 * z] * 2, t_end=0.01)
@@ -103,6 +105,9 @@ def main() -> int:
           f"on {numba.get_num_threads()} threads; {base_e / wall_e:.0f}x the numpy loop ({base_e:.0f} s, "
           f"extrapolated from the measured baseline); "
           f"target for 1000 runs < 60 s: {'met' if wall_e * 1000 / args.runs < 60 else 'NOT met'}")
+    threads = numba.get_num_threads()
+    print(f"  CPU time per thread {cpu_e / threads:.1f} s: the wall time on {threads} otherwise idle cores "
+          f"(load average now {os.getloadavg()[0]:.2f})")
     return 0
 
 

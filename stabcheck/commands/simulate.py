@@ -58,6 +58,8 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     sim_group.add_argument("--controller-uses-d", action="store_true",
                            help="let the model-based p_tt'(s,t) estimate use the true d(t)")
     sim_group.add_argument("--no-disturbance", action="store_true", help="d(t) = 0 instead of 0.1 sin(2t)")
+    sim_group.add_argument("--p0-slope", type=float, default=None, metavar="A",
+                           help="initial deflection p(z,0) = A z (default 0.1, the paper's)")
 
 
 def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
@@ -87,6 +89,14 @@ def run_kwargs(args: argparse.Namespace) -> dict[str, Any]:
                               "controller_uses_d": args.controller_uses_d}
     if args.no_disturbance:
         kwargs["disturbance"] = sim.Disturbance.none()
+    if args.p0_slope is not None:
+        slope = float(args.p0_slope)
+
+        def initial_deflection(z: Any) -> Any:
+            return slope * z
+
+        initial_deflection.__name__ = f"{slope!r}*z"
+        kwargs["p0"] = initial_deflection
     return kwargs
 
 

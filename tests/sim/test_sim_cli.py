@@ -67,3 +67,9 @@ def test_simulate_table_output(capsys) -> None:
     code = main(["simulate", "--free", "--t-end", "1", "--quiet"])
     out = capsys.readouterr().out
     assert code == 0 and "verdict: free string" in out and "max |p(s,t)|" in out
+
+
+def test_simulate_p0_slope(capsys) -> None:
+    code, out = run_json(capsys, "simulate", "--t-end", "0.2", "--p0-slope", "0.05", "--omega-x", "1e-12")
+    assert out["parameters"]["initial_condition"]["p0"] == "0.05*z"
+    assert out["max_abs_boundary_deflection"] == 0.05 or out["max_abs_boundary_deflection"] >= 0.05
