@@ -89,12 +89,22 @@ def _field(doc: str, allowed: _Range = POSITIVE) -> Any:
     return dataclasses.field(metadata={"doc": doc, "range": allowed})
 
 
+def _field_fraction(f: dataclasses.Field, value: Any) -> Fraction:  # type: ignore[type-arg]
+    """``to_fraction`` for a dataclass field; a non-number (NaN, inf, text) is reported with
+    the field's allowed range, like an out-of-range number."""
+    try:
+        return to_fraction(f.name, value)
+    except ParameterError as exc:
+        raise ParameterError(f"{exc}; {f.metadata['doc']} must be a finite number "
+                             f"{f.metadata['range'].describe()}") from None
+
+
 class _Validated:
     """Mixin: convert every field to Fraction and check its range."""
 
     def __post_init__(self) -> None:
         for f in fields(self):  # type: ignore[arg-type]
-            value = to_fraction(f.name, getattr(self, f.name))
+            value = _field_fraction(f, getattr(self, f.name))
             allowed: _Range = f.metadata["range"]
             if not allowed.contains(value):
                 raise ParameterError(
@@ -289,5 +299,6 @@ def resolve_design(gains_spec: str, overrides: Mapping[str, Number] | None = Non
     aux_values: dict[str, Fraction] = {}
     if aux_from_file is not None:
         aux_values.update(aux_from_file.as_fractions())
-    aux_values.update({k: to_fraction(k, v) for k, v in a_over.items()})
+    aux_field = {f.name: f for f in fields(Auxiliary)}
+    aux_values.update({k: _field_fraction(aux_field[k], v) for k, v in a_over.items()})
     return Design(plant, gains, source=gains_spec), aux_values
