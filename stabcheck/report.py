@@ -85,9 +85,14 @@ def _fmt(x: Any, digits: int = 6) -> str:
         return str(x)
 
 
+def _cell(value: Any) -> str:
+    """A markdown table cell: pipes escaped (once), no line breaks."""
+    return str(value).replace("\\|", "|").replace("|", "\\|").replace("\n", " ")
+
+
 def _table(header: list[str], rows: list[list[Any]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    lines = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
@@ -222,7 +227,11 @@ def build_report(settings: ReportSettings, design: Design | None = None,
     settings.figures.mkdir(parents=True, exist_ok=True)
     ctx = Context(settings, design, progress or (lambda msg: None))
     start = time.monotonic()
-    sections = [fn(ctx) for fn in SECTIONS]
+    sections = []
+    for fn in SECTIONS:
+        section = fn(ctx)
+        ctx.results[f"section:{section.title}"] = section.numbers
+        sections.append(section)
     elapsed = time.monotonic() - start
     head = [
         "# Feasibility report: boundary control of a vibrating string with input saturation and "

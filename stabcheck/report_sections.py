@@ -19,7 +19,7 @@ def _monitor_row(label: str, m: dict[str, Any]) -> list[Any]:
             m["u_sign_changes"], _fmt(m["saturated_fraction"], 4), _fmt(m["t_end_reached"])]
 
 
-MONITOR_HEADER = ["run", "max \\|p(s,t)\\|", "first breach of B [s]", "max \\|u\\|", "max \\|ub\\|",
+MONITOR_HEADER = ["run", "max |p(s,t)|", "first breach of B [s]", "max |u|", "max |ub|",
                   "x range", "sign changes of u", "time saturated", "horizon reached"]
 
 
@@ -31,7 +31,7 @@ def section_proofs(ctx: Context) -> Section:
     steps = proofs.run_audit()
     counts = proofs.summary()
     rows = [[f"`{r.step}`", f"**{r.status.value}**" if r.status.value != "verified" else r.status.value,
-             r.reason.replace("|", "\\|")] for r in steps]
+             r.reason] for r in steps]
     flagged = [r for r in steps if r.status.value != "verified"]
     body = ("Every step of Section III re-derived by computation (`python -m proofs`): identities simplified "
             "to zero with sympy, inequalities certified as explicit sums of nonnegative terms, every error "
@@ -115,7 +115,7 @@ def section_convergence(ctx: Context) -> Section:
         numbers[label] = {"converged": d["converged"], "verdict_codes": d["verdict_codes"],
                           "verdicts_agree": d["verdicts_agree"]}
         rows.append([label, "**yes**" if d["converged"] else "**no**", ", ".join(d["verdict_codes"]),
-                     d["summary"].replace("\n", "<br>").replace("|", "\\|")])
+                     d["summary"].replace("\n", "<br>")])
     body = ("Each run repeated with Δt, Δt/2, Δt/4 (Δz fixed) and Δz, Δz/2, Δz/4 (Δt fixed); the verdict "
             "says plainly whether the compared quantities (p(s,t), u, ub, x, the field) agree and shrink "
             "(`python -m stabcheck converge --gains paper`).\n\n"
@@ -123,3 +123,157 @@ def section_convergence(ctx: Context) -> Section:
             + "\n\nA closed loop whose pointwise trajectories do not converge can still have a verdict "
             "that does not depend on the resolution; the column of monitor verdicts shows whether it does.")
     return Section("Convergence under refinement", body, numbers)
+
+
+def _cli_json(argv: list[str]) -> tuple[int, dict[str, Any]]:
+    """Run a stabcheck command in-process and parse its ``--json`` output (so the report's numbers
+    are the commands' numbers)."""
+    import contextlib
+    import io
+    import json
+
+    from .cli import main
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        code = main(argv)
+    return code, json.loads(buffer.getvalue())
+
+
+def _checks_table(result: dict[str, Any]) -> str:
+    rows = [[c["name"], _fmt(c["margin"]), _fmt(c["worst_time"]), f"**{c['verdict']}**"
+             if c["verdict"] not in ("holds", "ok") else c["verdict"]] for c in result["checks"]]
+    return _table(["check", "margin (> 0: holds)", "worst time [s]", "verdict"], rows)
+
+
+@register_section
+def section_validation(ctx: Context) -> Section:
+    s = ctx.settings
+    horizon = ["--t-end", f"{s.t_end:g}", "--quiet"]
+    runs = [("paper gains, mode paper", ["validate", "--gains", "paper", "--mode", "paper"]),
+            ("paper gains, mode sharpened", ["validate", "--gains", "paper", "--mode", "sharpened",
+                                             "--plot", str(s.figures / "validation")]),
+            ("k1 = 1.5, mode paper", ["validate", "--gains", "paper", "--set", "k1=1.5"])]
+    parts, numbers, figures = [], {}, []
+    for label, argv in runs:
+        ctx.progress(f"validation: {label}")
+        code, out = _cli_json(argv + horizon + ["--json"])
+        numbers[label] = {"exit": code, "checks": {c["name"]: c["verdict"] for c in out["checks"]},
+                          "bound61": out["bound61"], "constants_valid": out["constants_valid"]}
+        text = [f"### {label}", "", f"Command: `python -m stabcheck {' '.join(argv[:-2] if '--plot' in argv else argv)} "
+                f"{' '.join(horizon[:2])}` (exit status {code}).", ""]
+        if not out["constants_valid"]:
+            text += [f"No valid Lyapunov constants: {out['no_constants_reason']} Only the checks that need "
+                     "none are made.", ""]
+        else:
+            text += [f"Auxiliary point: {out['point_source']}.", ""]
+        text.append(_checks_table(out))
+        b = out.get("bound61")
+        if b:
+            text += ["", f"Right-hand side of (61): {_fmt(b['t0'])} m at t = 0, between {_fmt(b['min'])} and "
+                         f"{_fmt(b['max'])} m over the run (B = 0.12 m)."]
+        text += [""] + [f"- {note}" for note in out.get("notes", [])]
+        parts.append("\n".join(text))
+    if (s.figures / "validation").is_dir():
+        figures = sorted(p.name for p in (s.figures / "validation").glob("*.png"))
+        parts.append("Figures (paper gains, mode sharpened):\n\n"
+                     + "\n".join(f"![{n}](figures/validation/{n})" for n in figures))
+    ctx.progress(f"falsification search, {s.search_evaluations} simulations")
+    code, found = _cli_json(["validate", "--gains", "paper", "--mode", "sharpened", "--search",
+                             str(s.search_evaluations)] + horizon + ["--json"])
+    worst = found.get("worst_case") or {}
+    numbers["falsification"] = {"exit": code, "margin": worst.get("margin"), "check": worst.get("check"),
+                                "verdict": worst.get("verdict"), "worst_time": worst.get("worst_time"),
+                                "replay": worst.get("replay")}
+    params = ", ".join(f"{k} = {_fmt(v, 4)}" for k, v in (worst.get("parameters") or {}).items())
+    parts.append("### Falsification search\n\n"
+                 f"A global search ({worst.get('optimiser')}, {worst.get('evaluations')} simulations) over the "
+                 "initial shape, velocity, disturbance and controller initial states minimises the worst "
+                 "relative margin (paper gains, mode sharpened). Worst case: check "
+                 f"**{worst.get('check')}**, relative margin {_fmt(worst.get('margin'))} at t = "
+                 f"{_fmt(worst.get('worst_time'))} s, verdict **{worst.get('verdict')}**.\n\n"
+                 f"Parameters: {params}.\n\nReplay: `{worst.get('replay')}`")
+    ctx.progress(f"hypothesis-drawn cases: {s.examples}")
+    code, summary = _cli_json(["validate", "--gains", "paper", "--mode", "sharpened", "--examples",
+                               str(s.examples)] + horizon + ["--json"])
+    numbers["examples"] = {"exit": code, "checks": {c["name"]: [c["holds"], c["violated"], c["verdict"]]
+                                                     for c in summary["checks"]}}
+    rows = [[c["name"], c["applicable"], c["holds"], c["violated"], _fmt(c["worst_margin"]),
+             c.get("worst_example_verdict", c["verdict"])] for c in summary["checks"]]
+    parts.append(f"### {summary['examples']} hypothesis-drawn cases (profile {summary['profile']})\n\n"
+                 + _table(["check", "cases", "holds", "violated", "worst margin", "worst case's verdict"], rows))
+    body = ("The theorem's inequalities along simulated trajectories ([validation](validation.md)): each check "
+            "is a signed margin with its worst instant; a violation is re-run with Δt and Δz halved and "
+            "called a counterexample only if it survives.\n\n" + "\n\n".join(parts))
+    return Section("Validation against simulation", body, numbers, figures)
+
+
+def _short_json(obj: Any, limit: int = 3000) -> str:
+    import json
+
+    text = json.dumps(obj, indent=1, default=str)
+    return text if len(text) <= limit else text[:limit] + "\n..."
+
+
+@register_section
+def section_claims(ctx: Context) -> Section:
+    """The closing table: each claim of the paper, what this package finds, and the evidence."""
+    r = ctx.results
+    verdicts = r["section:Verdict in each mode"]
+    bounds = r["section:Feasibility boundaries"]
+    audit = r["section:Proof audit"]["status"]
+    sim_ = r["section:Simulation of the closed loop"]
+    sens = r["section:Sensitivity to what the paper leaves unstated"]
+    conv = r["section:Convergence under refinement"]
+    val = r["section:Validation against simulation"]
+    ctrl = sim_["controlled"]
+    sharp = val["paper gains, mode sharpened"]
+    breaches = sum(m["first_breach_time"] is not None for m in sens.values())
+
+    def status(step: str) -> str:
+        return audit.get(step, "not audited")
+
+    k1b = bounds["k1_boundary:paper"]
+    pdd = next((v for k, v in audit.items() if k.startswith("Theorem 1: p")), "not audited")
+    rows = [
+        ["The gains of Section IV satisfy (44)-(51) (so Theorem 1 applies to them)",
+         f"**No.** Verdict `{verdicts['paper']['verdict']}` as printed and `{verdicts['corrected']['verdict']}` "
+         f"when corrected; smallest infeasible subset {', '.join(verdicts['paper']['infeasible_subset'])}. "
+         f"With the other gains fixed, κ1 must lie below {', '.join(f'{b:.6f}' for b in k1b) or '—'} "
+         f"(paper's κ1 = 3). With the sharpened, still valid, conditions: `{verdicts['sharpened']['verdict']}`.",
+         "`python -m stabcheck --gains paper`; `... --mode sharpened`; `python -m stabcheck sweep --gains "
+         "paper --param k1 --range 0.1:10:100`"],
+        ["Lemma 3: |Hc| ≤ ϖ Hb by Lemmas 1-2 (33); (42) with ∫p² ≤ s∫p′²",
+         f"(33): **{status('(33)')}**, (42): **{status('(42)')}**: Lemma 2 integrated over [0, s] gives s², "
+         "not s; the printed step fails for s > π²/4. Corrected and sharpened sets in the checker.",
+         "`python -m proofs`; [errata](errata.md)"],
+        ["(56): H(t) ≤ H(0)e^{−σt} + ϱ/σ with a constant ϱ > 0",
+         f"**{status('(56)')}**: ϱ(t) contains the Nussbaum integral, neither constant nor shown bounded. "
+         "Along simulated trajectories it grows by many orders of magnitude (see the validation notes).",
+         "`python -m proofs`; `python -m stabcheck validate --gains paper --mode sharpened`"],
+        ["Theorem 1: p(z,t) uniformly bounded; the input and ub bounded; p″ bounded",
+         f"Theorem 1: **{status('Theorem 1')}**; p″ bounded: **{pdd}**. "
+         f"Simulated: max |ub| = {_fmt(ctrl['max_abs_ub'], 3)}, x in [{_fmt(ctrl['x_min'], 3)}, "
+         f"{_fmt(ctrl['x_max'], 3)}]; with valid (sharpened) constants, ub bounded: "
+         f"**{sharp['checks'].get('ub bounded')}**, x bounded: **{sharp['checks'].get('x bounded')}**.",
+         "`python -m stabcheck simulate --gains paper --json`"],
+        ["Figs. 4-5: |p(s,t)| stays below B = 0.12 under the control",
+         f"Paper's run: max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
+         f"{_fmt(ctrl['first_breach_time'])} s; {breaches} of {len(sens)} variants of the unstated ωx, x(0), "
+         f"ub(0), p̈′ estimate reach B. Constraint check with valid constants: "
+         f"**{sharp['checks'].get('constraint')}**.",
+         "`python -m stabcheck simulate --gains paper`; `python -m stabcheck validate --gains paper`"],
+        ["Figs. 6-7: |u| ≤ uM, with no chattering (contribution iii)",
+         f"|u| ≤ uM holds by construction (max |u| = {_fmt(ctrl['max_abs_u'])}); but u is saturated "
+         f"{100 * ctrl['saturated_fraction']:.1f}% of the time and changes sign {ctrl['u_sign_changes']} "
+         f"times in {_fmt(sim_['t_end'])} s.", "`python -m stabcheck simulate --gains paper --json`"],
+        ["The simulation results are reproducible with finite differences Δz = 0.05, Δt = 1e-4",
+         f"Free string converged: **{conv['free string']['converged']}**; closed loop converged: "
+         f"**{conv['closed loop']['converged']}** (monitor verdicts {', '.join(conv['closed loop']['verdict_codes'])}).",
+         "`python -m stabcheck converge --gains paper`"],
+        ["Bound (61) bounds the deflection",
+         f"With valid constants, (61) at t = 0 allows |p| ≤ {_fmt(sharp['bound61']['t0'])} m (B = 0.12 m); "
+         "it never constrains the run.", "`python -m stabcheck validate --gains paper --mode sharpened --json`"],
+    ]
+    body = _table(["claim of the paper", "what this package finds", "evidence (re-run)"], rows)
+    return Section("Claims and findings", body, {"rows": len(rows)})

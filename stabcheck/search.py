@@ -71,6 +71,7 @@ class SolverError(RuntimeError):
 #: final status of optimal or infeasible is accepted; the verdict never rests on it
 #: anyway (feasible points are re-checked exactly, infeasibility by elimination).
 RETRY_OPTIONS: tuple[dict[str, Any], ...] = (
+    {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8},
     {},
     {"equilibrate_enable": False},
     {"static_regularization_constant": 1e-7},
@@ -84,7 +85,7 @@ def _solve(problem: cp.Problem) -> str:
         try:
             with warnings.catch_warnings():  # statuses are handled explicitly below
                 warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=SOLVER, **SOLVER_OPTIONS, **options)
+                problem.solve(solver=SOLVER, warm_start=False, **SOLVER_OPTIONS, **options)
         except cp.error.SolverError as exc:
             statuses.append(f"error ({exc})")
             continue

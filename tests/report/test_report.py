@@ -24,7 +24,9 @@ def run_json(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, 
     return code, json.loads(capsys.readouterr().out)
 
 
-SECTIONS = ["Plant and gains", "Verdict in each mode", "Feasibility boundaries"]
+SECTIONS = ["Plant and gains", "Verdict in each mode", "Feasibility boundaries", "Proof audit",
+            "Simulation of the closed loop", "Sensitivity to what the paper leaves unstated",
+            "Convergence under refinement", "Validation against simulation", "Claims and findings"]
 
 
 def test_every_section_present(quick_report: tuple[str, dict, Path]) -> None:
@@ -69,3 +71,41 @@ def test_figures_written(quick_report: tuple[str, dict, Path]) -> None:
         if "](figures/" in line:
             name = line.split("](figures/", 1)[1].split(")", 1)[0]
             assert (out / "figures" / name).is_file(), name
+
+
+def test_simulation_numbers_match_simulate_command(quick_report: tuple[str, dict, Path],
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    _, numbers, _ = quick_report
+    sim_numbers = numbers["Simulation of the closed loop"]
+    t_end = f"{sim_numbers['t_end']:g}"
+    for key, extra in (("controlled", []), ("free", ["--free"])):
+        code, out = run_json(capsys, ["simulate", "--gains", "paper", "--t-end", t_end, "--json", "--quiet",
+                                      *extra])
+        for name in ("max_abs_boundary_deflection", "first_breach_time", "max_abs_u", "max_abs_ub", "x_min",
+                     "x_max", "u_sign_changes", "saturated_fraction", "finite", "t_end_reached"):
+            assert sim_numbers[key][name] == pytest.approx(out[name], rel=1e-12), (key, name)
+
+
+def test_proof_statuses_match_proofs_command(quick_report: tuple[str, dict, Path],
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    from proofs.__main__ import main as proofs_main
+
+    _, numbers, _ = quick_report
+    capsys.readouterr()
+    assert proofs_main(["--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert numbers["Proof audit"]["status"] == {r["step"]: r["status"] for r in rows}
+
+
+def test_validation_numbers_match_validate_command(quick_report: tuple[str, dict, Path],
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    _, numbers, _ = quick_report
+    t_end = f"{numbers['Simulation of the closed loop']['t_end']:g}"
+    reported = numbers["Validation against simulation"]["paper gains, mode sharpened"]
+    code, out = run_json(capsys, ["validate", "--gains", "paper", "--mode", "sharpened", "--t-end", t_end,
+                                  "--json", "--quiet"])
+    assert code == reported["exit"]
+    assert reported["checks"] == {c["name"]: c["verdict"] for c in out["checks"]}
+    assert reported["bound61"]["t0"] == pytest.approx(out["bound61"]["t0"], rel=1e-12)
+    infeasible = numbers["Validation against simulation"]["paper gains, mode paper"]
+    assert infeasible["constants_valid"] is False
