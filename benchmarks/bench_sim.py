@@ -27,12 +27,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import numba  # noqa: E402
+import numba
 
-import sim  # noqa: E402
-from sim.run import _initial_state, _prepare  # noqa: E402
-from sim.scheme import run_numpy_reference  # noqa: E402
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT  # noqa: E402
+import sim
+from sim.run import _initial_state, _prepare
+from sim.scheme import run_numpy_reference
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT
 
 STEPS = 200_000
 TAME = {"omega_x": 1e-6}

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
@@ -160,7 +161,7 @@ def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], 
     problems: list[str] = []
     differences: dict[str, list[float]] = {q: [] for q in QUANTITIES}
     until: list[float] = []
-    for a, b in zip(trajs[:-1], trajs[1:]):
+    for a, b in zip(trajs[:-1], trajs[1:], strict=False):
         if a.stop_reason != b.stop_reason:
             problems.append(f"{parameter} ladder: runs end differently ({a.stop_reason} at t = {a.stop_time:.6g} s "
                             f"vs {b.stop_reason} at t = {b.stop_time:.6g} s)")

@@ -58,7 +58,7 @@ class Grid:
         object.__setattr__(self, "dz", self.s / n)
 
     @classmethod
-    def with_cells(cls, s: float, n: int) -> "Grid":
+    def with_cells(cls, s: float, n: int) -> Grid:
         """The grid with ``n`` cells on [0, s]."""
         return cls(s, s / n)
 

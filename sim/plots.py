@@ -16,11 +16,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.figure import Figure
 
-from .trajectory import Trajectory  # noqa: E402
+from .trajectory import Trajectory
 
 __all__ = ["surface_figure", "boundary_figure", "signal_figure", "paper_figures", "MAX_SURFACE_TIMES"]
 

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -73,11 +74,11 @@ class Disturbance:
             raise SimulationError(f"disturbance bound D = {self.bound!r} must be a finite number >= 0")
 
     @classmethod
-    def none(cls) -> "Disturbance":
+    def none(cls) -> Disturbance:
         """d(t) = 0."""
         return cls(lambda t: np.zeros_like(np.asarray(t, dtype=float)), 0.0, "0")
 
-    def sample(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+    def sample(self, t: NDArray[Any]) -> NDArray[np.float64]:
         """d on the time levels ``t``, checked against the bound."""
         try:
             values = np.asarray(self.func(t), dtype=np.float64)
@@ -119,7 +120,7 @@ class DistributedLoad:
     shapes: tuple[Callable[[Any], Any], ...]
     signals: tuple[Callable[[Any], Any], ...]
 
-    def arrays(self, grid: Grid, t: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def arrays(self, grid: Grid, t: NDArray[Any]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         space = np.array([grid.sample(f, "load shape") for f in self.shapes], dtype=np.float64)
         time = np.array([np.broadcast_to(np.asarray(g(t), dtype=float), t.shape) for g in self.signals])
         return space.reshape(len(self.shapes), grid.n + 1), time.reshape(len(self.signals), t.size)
@@ -171,7 +172,7 @@ def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t
     else:
         src_space, src_time = source.arrays(grid, t_levels)
     plant_arr = np.array([pf["m"], pf["c"], pf["T"], pf["M"], grid.dz, dt])
-    gains_dict = gains.to_dict()
+    gains_dict: dict[str, Any] = dict(gains.to_dict())
     gains_dict["omega_x"] = {"exact": None, "float": wx} if omega_x is not None else gains_dict["omega_x"]
     base = {
         "plant": plant.to_dict(),

@@ -87,7 +87,7 @@ def generate_source() -> str:
     lines.append('    """Return (gamma2, dgamma2/dy1, dgamma2/dy2, dgamma2/dw, dgamma2/dwd)."""')
     for sym, expr in replacements:
         lines.append(f"    {sym} = {sp.pycode(expr)}")
-    for name, expr in zip(names, reduced):
+    for name, expr in zip(names, reduced, strict=False):
         lines.append(f"    {name} = {sp.pycode(expr)}")
     lines.append(f"    return {', '.join(names)}")
     lines.append("")

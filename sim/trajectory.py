@@ -123,11 +123,13 @@ class Trajectory:
         meta = {"parameters": self.parameters, "stop_reason": self.stop_reason,
                 "stop_time": self.stop_time, "stop_value": self.stop_value if math.isfinite(self.stop_value) else None,
                 "signals": list(self.signals)}
-        np.savez_compressed(path, metadata=np.array(json.dumps(meta)), **self._arrays())
+        arrays: dict[str, Any] = dict(self._arrays())
+        arrays["metadata"] = np.array(json.dumps(meta))
+        np.savez_compressed(path, **arrays)
         return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
 
     @classmethod
-    def load_npz(cls, path: str | Path) -> "Trajectory":
+    def load_npz(cls, path: str | Path) -> Trajectory:
         """Read a file written by :meth:`save_npz`."""
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["metadata"]))

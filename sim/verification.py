@@ -152,8 +152,8 @@ def modal_crosscheck(plant: Plant = PAPER_PLANT, t_end: float = 10.0, dz: tuple[
     """4(d): free damped string, p(z,0) = 0.1 z, d = 0.1 sin 2t: max |p_FD(s,t) - p_modal(s,t)| over [0, t_end]."""
     pf = plant.as_floats()
     times = np.arange(0, t_end + 1e-9, 0.01)
-    p0 = lambda z: 0.1 * np.asarray(z)  # noqa: E731
-    d = lambda t: 0.1 * np.sin(2 * t)  # noqa: E731
+    p0 = lambda z: 0.1 * np.asarray(z)
+    d = lambda t: 0.1 * np.sin(2 * t)
     reference = ModalModel(pf["s"], pf["c"], pf["m"], pf["T"], pf["M"], modes=modes).simulate(p0, None, d, times)
     richer = ModalModel(pf["s"], pf["c"], pf["m"], pf["T"], pf["M"], modes=modes + 10).simulate(p0, None, d,
                                                                                                times[:201])
@@ -172,7 +172,7 @@ def main() -> int:
     print("4(a) natural frequencies of the undamped free string (Courant number 0.5)")
     for k in range(len(fs.exact)):
         print(f"  mode {k + 1}: exact omega = {fs.exact[k]:.8f} rad/s")
-        for h, w, e in zip(fs.dz, fs.measured[k], fs.relative_errors[k]):
+        for h, w, e in zip(fs.dz, fs.measured[k], fs.relative_errors[k], strict=False):
             print(f"    dz = {h:<7g} measured {w:.8f}  relative error {e:.3e}")
         print(f"    observed orders: {', '.join(f'{q:.3f}' for q in fs.orders(k))}")
     print("4(b) discrete energy balance (dt = 1e-3, 2000 steps, paper's p0 and d)")

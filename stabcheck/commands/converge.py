@@ -9,7 +9,8 @@ and whether the result has converged.  Exit status 0 when converged, 1 when not,
 from __future__ import annotations
 
 import argparse
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from ..cli import EXIT_FAIL, EXIT_OK, CommandError, print_json
 from .simulate import ProgressBar, add_run_options, design_from, run_kwargs

@@ -10,7 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from ..cli import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
 from ..params import resolve_design

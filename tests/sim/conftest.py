@@ -6,10 +6,10 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT  # noqa: E402
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT
 
 
 @pytest.fixture

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 import sympy as sp
 from hypothesis import given, settings
@@ -47,7 +46,7 @@ finite = dict(allow_nan=False, allow_infinity=False)
 def test_generated_partials_match_sympy(y1: float, y2: float, w: float, wd: float) -> None:
     args = (y1, y2, w, wd, 3.0, 1.0, 6.5, 0.12, 5.0, 2.0)
     got = gamma2_and_partials(*args)
-    for value, name in zip(got, ("gamma2", "dgamma2_dy1", "dgamma2_dy2", "dgamma2_dw", "dgamma2_dwd")):
+    for value, name in zip(got, ("gamma2", "dgamma2_dy1", "dgamma2_dy2", "dgamma2_dw", "dgamma2_dwd"), strict=False):
         want = REFERENCE[name](*args)
         assert value == pytest.approx(want, rel=1e-9, abs=1e-9 * (1 + abs(want)))
 
@@ -99,7 +98,7 @@ def test_nussbaum_function() -> None:
        wd=st.floats(-5, 5, **finite), wdd=st.floats(-50, 50, **finite), ub=st.floats(-1, 1, **finite),
        x=st.floats(-10, 10, **finite))
 def test_control_law_assembles_20_to_25(y1, y2, w, wd, wdd, ub, x) -> None:
-    out = dict(zip(CONTROL_OUTPUTS, control_law(y1, y2, w, wd, wdd, ub, x, CONSTS.as_array())))
+    out = dict(zip(CONTROL_OUTPUTS, control_law(y1, y2, w, wd, wdd, ub, x, CONSTS.as_array()), strict=False))
     c = CONSTS
     args = (y1, y2, w, wd, c.k1, c.k2, c.k3, c.B, c.T, c.M)
     g2 = REFERENCE["gamma2"](*args)

@@ -92,7 +92,7 @@ def test_manufactured_solution_converges_at_second_order() -> None:
 def test_quadratic_solution_is_reproduced_exactly() -> None:
     """p = z^2 (1 + t + t^2): second differences, the half-cell tip and the start are exact for it."""
     m, c, T, M, s = PF["m"], PF["c"], PF["T"], PF["M"], PF["s"]
-    tip = lambda t: M * 2 * s**2 + 2 * T * s * (1 + t + t**2)  # noqa: E731
+    tip = lambda t: M * 2 * s**2 + 2 * T * s * (1 + t + t**2)
     t_end = 0.5
     dist = sim.Disturbance(lambda t: tip(np.asarray(t)), tip(t_end) * 1.001)
     load = sim.DistributedLoad((lambda z: np.asarray(z)**2, lambda z: np.ones_like(np.asarray(z))),
