@@ -200,15 +200,32 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
                       progress: Callable[[float], None] | None = None, **run_kwargs: Any) -> ConvergenceReport:
     """Run the two ladders (``levels`` runs each, halving dt, then dz) and compare them.
 
-    ``run_kwargs`` go to :func:`sim.simulate` (free, p0, disturbance, omega_x, x0, ub0, ...).
-    ``sample_interval`` must be a multiple of the base dt.  ``time_tolerance`` for stop
-    times defaults to 10 base steps.  Differences below ``noise_floor`` times a quantity's
-    size are at the level of accumulated round-off: they need not shrink.
-
-    ``perturbations`` > 0 also runs, at each of the five (dt, dz), an ensemble of that many
-    runs with p(z,0) multiplied by 1 + ``perturbation_size`` * xi (xi uniform in [-1, 1],
-    seeded by ``seed``) and reports their statistics (:class:`PerturbationStatistics`).
+    Parameters
+    ----------
+    dt, dz
+        the base resolution (default the paper's 1e-4 and 0.05).
+    levels
+        runs per ladder (default 3: h, h/2, h/4).
+    t_end
+        horizon of every run [s].
+    sample_interval
+        the runs are compared every ``sample_interval`` seconds (a multiple of ``dt``).
+    rtol, min_ratio, noise_floor
+        converged when the finest difference is at most ``rtol`` times a quantity's size and the
+        differences shrink by ``min_ratio`` (unless below ``noise_floor`` times the size:
+        accumulated round-off need not shrink).
+    time_tolerance
+        stop times of successive runs must agree to this (default 10 base steps).
+    perturbations, perturbation_size, seed
+        if ``perturbations`` > 0, also run at each of the five (dt, dz) that many runs with p(z,0)
+        multiplied by 1 + ``perturbation_size`` * xi (xi uniform in [-1, 1], seeded by ``seed``)
+        and report their statistics (:class:`PerturbationStatistics`).
+    progress
+        called with the fraction of the ladder runs done.
+    run_kwargs
+        passed to :func:`sim.simulate` (free, p0, disturbance, omega_x, x0, ub0, ...).
     """
+
     if levels < 2:
         raise ValueError("a convergence study needs at least 2 levels")
     per = sample_interval / dt

@@ -364,12 +364,23 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
                       progress: Progress | None = None) -> Ensemble:
     """Advance many initial conditions of one design at once (compiled, threads over runs).
 
-    ``p0s`` is a sequence of initial deflections (callables or grid arrays, or a
-    (K, n+1) array); ``pdot0s``, ``disturbances``, ``x0s``, ``ub0s`` are one value for all
-    or one per run.  Other arguments as :func:`simulate`; ``store_every`` defaults to
-    1000 (every 0.1 s at dt = 1e-4) to keep memory in bounds.  Run j of the result
-    equals ``simulate`` with the same arguments (the same compiled step).
+    Parameters
+    ----------
+    p0s
+        the initial deflections, one per run: callables or grid arrays, or a (K, n+1) array.
+    pdot0s, disturbances, x0s, ub0s
+        initial velocities, :class:`Disturbance` objects, x(0) and ub(0): one value for all runs
+        or one per run (defaults as :func:`simulate`).
+    free, omega_x, t_end, dt, dz, controller_uses_d, pddot_estimate, progress
+        as :func:`simulate`.
+    store_every
+        store every k-th level (default 1000, every 0.1 s at dt = 1e-4, to bound memory).
+
+    Returns an :class:`Ensemble`; run j equals :func:`simulate` with the same arguments
+    (the same compiled step) and stops on its own when it leaves the barrier's domain or
+    blows up.
     """
+
     setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
                      store_every=store_every, controller_uses_d=controller_uses_d,
                      pddot_estimate=pddot_estimate, source=None)
