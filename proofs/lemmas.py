@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 from fractions import Fraction
+from functools import lru_cache
 from typing import Any
 
 import sympy as sp
@@ -33,6 +34,7 @@ NONNEGATIVE_H = Fact("Ha, Hb >= 0", "Ha >= 0 (|v1| < B) and Hb >= 0 (sum of inte
                      "(31)")
 
 
+@lru_cache(maxsize=None)
 def poincare_condition(C_: sp.Expr) -> Any:
     """Where int p^2 <= C_ int p'^2 holds for all p with p(0) = 0: C_ >= 4 s^2/pi^2, solved for s."""
     ratio = sp.simplify(C_ * sp.pi ** 2 / (4 * s ** 2))
@@ -42,6 +44,7 @@ def poincare_condition(C_: sp.Expr) -> Any:
     return sp.simplify(solved.subs(s, s)) if solved is not None else sp.Ge(ratio, 1)
 
 
+@lru_cache(maxsize=None)
 def poincare_fact(C_: sp.Expr) -> Fact:
     """The fact C_ int p'^2 - int p^2 >= 0, with the condition on s under which it holds."""
     condition = poincare_condition(C_)

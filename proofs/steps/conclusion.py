@@ -103,11 +103,14 @@ def rho_along_path(times: tuple[float, ...] = (math.pi, 20.0, 40.0, 60.0), rho0_
                    ) -> dict[str, Any]:
     """rho(t) of (56) for the admissible signals x(tau) = tau, eta = 1, sigma = omega_x = 1.
 
-    rho(t) = rho0 + int_0^t (tau^2 cos tau - 1) e^{-(t - tau)} dtau, in closed form by sympy.
+    rho(t) = rho0 + int_0^t (tau^2 cos tau - 1) e^{-(t - tau)} dtau, by adaptive quadrature.
     """
-    t, tau = sp.symbols("t tau", positive=True)
-    closed = rho0_value + sp.integrate((tau ** 2 * sp.cos(tau) - 1) * sp.exp(-(t - tau)), (tau, 0, t))
-    values = {f"{tt:g}": float(closed.subs(t, tt)) for tt in times}
+    from scipy.integrate import quad
+
+    def rho(tt: float) -> float:
+        value, _ = quad(lambda u: (u * u * math.cos(u) - 1) * math.exp(-(tt - u)), 0, tt, limit=2000)
+        return rho0_value + value
+    values = {f"{tt:g}": rho(tt) for tt in times}
     return {"x": "tau", "eta": 1, "sigma": 1, "omega_x": 1, "rho0": rho0_value, "rho(t)": values,
             "negative": min(values.values()) < 0,
             "growing": abs(values[f"{times[-1]:g}"]) > 100 * abs(values[f"{times[1]:g}"]) or
@@ -295,6 +298,9 @@ def theorem_steps() -> list[ProofStep]:
     w = sp.symbols("w", real=True)
     inf_eta = sp.limit(1 / sp.cosh(w) ** 2, w, sp.oo)
     error_ok = cx2["bounded energy"] and cx2["unbounded curvature"]
+    from ..symbols import B as B_, PD, PP, Y1, Y2, gamma2_of
+    dg_dpd = sp.factor(sp.diff(gamma2_of(Y1, Y2, PP, PD), PD))
+    dg_dpd_ok = is_zero(dg_dpd + M * (B_ ** 2 - Y1 ** 2))
     return [
         ProofStep(
             "Theorem 1", "under (4), (12), (16), (18), (23) and (44)-(51): the input is bounded and p(z,t) is "
@@ -328,8 +334,8 @@ def theorem_steps() -> list[ProofStep]:
             "Theorem 1: ub, eps", "epsbar is bounded by (23), (57)-(59), hence ub and eps are bounded",
             Status.GAP, "epsbar contains mu, i.e. pdot'(s,t) and pddot'(s,t), which H does not bound; eps = "
             "N(x) epsbar needs x bounded",
-            "mu in (20) contains M (d gamma2/d pdot'(s)) pddot'(s,t) with d gamma2/d pdot'(s) = -M (B^2 - v1^2) "
-            "(sympy: see (19)) and (d gamma2/d y2)(uo - T p'(s)) with p'(s,t) unbounded by H; (57)-(59) bound "
+            "mu in (20) contains M (d gamma2/d pdot'(s)) pddot'(s,t) with d gamma2/d pdot'(s) = "
+            f"{sp.sstr(dg_dpd)} (sympy; = -M (B^2 - v1^2): {dg_dpd_ok}) and (d gamma2/d y2)(uo - T p'(s)) with p'(s,t) unbounded by H; (57)-(59) bound "
             "only the uo and eta terms. eps = N(x) epsbar with N(x) = x^2 cos x is bounded only if x is, which "
             "is the Nussbaum lemma's conclusion under its unverified hypothesis; ub solves ubdot = eps - kappa ub "
             "and is bounded iff eps is (for kappa > 0).",

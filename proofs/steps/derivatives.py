@@ -9,6 +9,7 @@ reproduces both formulas.  The inequalities use the scalars of
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any
 
 import sympy as sp
@@ -24,6 +25,7 @@ _q = B ** 2 - v1 ** 2
 
 # --- (37) and the integration by parts of (42) ---------------------------------------
 
+@lru_cache(maxsize=1)
 def integration_by_parts_ok() -> dict[str, bool]:
     """The integrands of dHb/dt and dHc/dt after (1), as z-derivatives plus the stated terms."""
     zz, tt = sp.symbols("z t", real=True)
@@ -37,6 +39,7 @@ def integration_by_parts_ok() -> dict[str, bool]:
     return {"(37)": is_zero(hb - hb_expected), "(42)": is_zero(hc - hc_expected)}
 
 
+@lru_cache(maxsize=4)
 def manufactured_solution_ok(length: sp.Expr = sp.Integer(2)) -> dict[str, bool]:
     """An exact solution of (1) with (2) reproduces (37) and the identity of (42).
 

@@ -9,7 +9,8 @@ substitution that makes every symbol positive.
 
 from __future__ import annotations
 
-from typing import Any, Iterator
+from functools import lru_cache
+from typing import Any
 
 import sympy as sp
 
@@ -67,6 +68,12 @@ def _second_inequality(C_: sp.Expr, omega_of: Any) -> list[tuple[str, Claim]]:
     return out
 
 
+@lru_cache(maxsize=None)
+def conclusion_checks(sign: int, omega_of: Any) -> tuple[Any, ...]:
+    """The certificates of :func:`_conclusion` (computed once; used by (33) and (34))."""
+    return tuple(c.check() for _, c in _conclusion(sign, omega_of))
+
+
 def _conclusion(sign: int, omega_of: Any) -> list[tuple[str, Claim]]:
     """+-Hc <= varpi Hb for every s: Young with weight 1/omega, Lemma 2 integrated (C = s^2)."""
     out = []
@@ -111,7 +118,7 @@ def step_33() -> ProofStep:
     corrected = [claim_33a(sg, s ** 2).check() for sg in (1, -1)]
     second = [c.check() for _, c in _second_inequality(s, printed_omega)]
     second_corr = [c.check() for _, c in _second_inequality(s ** 2, corrected_omega)]
-    conclusion = [c.check() for sg in (1, -1) for _, c in _conclusion(sg, printed_omega)]
+    conclusion = [c for sg in (1, -1) for c in conclusion_checks(sg, printed_omega)]
     cx = counterexample_33()
     printed_ok = all(c.ok for c in printed)
     conditional = printed_ok and any(c.conditions for c in printed)
@@ -150,7 +157,7 @@ def step_32() -> ProofStep:
 
 
 def step_34() -> ProofStep:
-    conclusion = [c.check() for sg in (1, -1) for _, c in _conclusion(sg, printed_omega)]
+    conclusion = [c for sg in (1, -1) for c in conclusion_checks(sg, printed_omega)]
     ok = all(c.unconditional for c in conclusion)
     return ProofStep("(34)", "-varpi Hb <= Hc <= varpi Hb", Status.VERIFIED if ok else Status.GAP,
                      "holds for every s with the printed varpi (not via (33)'s middle term)",

@@ -49,7 +49,7 @@ def derived_coefficients(mode: str, plant: Plant, weight: Fraction | None = None
         values[nu] = sp.Rational(weight.numerator, weight.denominator)
 
     def frac(e: sp.Expr) -> Fraction:
-        r = sp.Rational(sp.nsimplify(e.subs(values)))
+        r = sp.Rational(e.subs(values))
         return Fraction(int(r.p), int(r.q))
     return frac(C_), frac(y_), frac(omega)
 
@@ -166,4 +166,48 @@ def steps() -> list[ProofStep]:
                   f"per mode, (C, y, omega) equal at {len(SAMPLE_PLANTS)} plants (s from 1/2 to 12, m <> T): "
                   f"{matches}; condition expressions on sympy symbols: {expressions}.",
                   None if ok_data else "stabcheck.conditions and the audit disagree"),
+        combined_cross_terms(),
     ]
+
+
+def combined_cross_terms() -> ProofStep:
+    """Beyond the (C, y, omega) family: one Young inequality for all three v1 p'(s) terms of (43).
+
+    (beta T - 1 - kappa1 zeta T) v1 p' <= b (v1^2/(2 chi Q) + chi Q p'^2/2), b = |beta T - 1 - kappa1 zeta T|,
+    replaces the chi1 and chi4 terms: (46') zeta T/2 - b chi/2 >= 0, (47') kappa1 + zeta T kappa1^2/2
+    - zeta T kappa1 chi2/2 - b/(2 chi) > 0.  It is never worse: the printed pair of coefficients
+    (alpha, alpha') = (k1 w/(2 chi1) + a/(2 chi4), k1 w chi1/2 + a chi4/2) has 4 alpha alpha' >= (k1 w + a)^2 >= b^2,
+    so chi = b/(2 alpha) gives coefficients (alpha, b^2/(4 alpha)) <= (alpha, alpha').
+    """
+    from ..core import SQUARE, square
+    from ..symbols import Ps, Q, chi1, chi4, k1, v1
+    w, a, chi = sp.symbols("w a chi", positive=True)
+    b = sp.symbols("b", nonnegative=True)
+    alpha = k1 * w / (2 * chi1) + a / (2 * chi4)
+    alpha_p = k1 * w * chi1 / 2 + a * chi4 / 2
+    frontier = is_zero(4 * alpha * alpha_p - (k1 * w + a) ** 2 - k1 * w * a * (chi4 - chi1) ** 2 / (chi1 * chi4))
+    # Young for the combined term, both signs: b v1 p' <= b (v1^2/(2 chi Q) + chi Q p'^2/2)
+    young = all(
+        Claim("S(43)", "inequality", sign * b * v1 * Ps, b * (v1 ** 2 / (2 * chi * Q) + chi * Q * Ps ** 2 / 2),
+              (Term(b / (2 * chi * Q), square(v1 - sign * chi * Q * Ps), SQUARE),)).check().ok
+        for sign in (1, -1))
+    # chi = b/(2 alpha): the combined coefficients are (alpha, b^2/(4 alpha)) and b^2/(4 alpha) <= alpha'
+    coeffs = is_zero((b / (2 * chi)).subs(chi, b / (2 * alpha)) - alpha) and \
+        is_zero((b * chi / 2).subs(chi, b / (2 * alpha)) - b ** 2 / (4 * alpha))
+    e = sp.symbols("e", nonnegative=True)
+    # beta T = 1 - e <= 1: b = |-e - k1 w| = e + k1 w = a + k1 w, the same as the printed pair's bound
+    same_below = is_zero(sp.Abs(-e - k1 * w) - (e + k1 * w))
+    # beta T = 1 + e > 1: b = |e - k1 w| <= e + k1 w (strict unless ... e k1 w = 0)
+    better_above = is_zero((e + k1 * w) ** 2 - (e - k1 * w) ** 2 - 4 * e * k1 * w)
+    ok = frontier and young and coeffs and same_below and better_above
+    return ProofStep(
+        "beyond-family (43)", "one Young inequality for (beta T - 1 - kappa1 zeta T) v1 p'(s) replaces the chi1, "
+        "chi4 terms: (46') zeta T/2 - b chi/2 >= 0, (47') kappa1 + zeta T kappa1^2/2 - zeta T kappa1 chi2/2 - "
+        "b/(2 chi) > 0, b = |beta T - 1 - kappa1 zeta T|", Status.VERIFIED if ok else Status.GAP,
+        "valid and never weaker than (46)-(47); outside the checker's (C, y, omega) family, so not used there",
+        f"Young for b v1 p' (both signs): {young}; 4 alpha alpha' - (k1 w + a)^2 = k1 w a (chi4 - chi1)^2/"
+        f"(chi1 chi4) (sympy: {frontier}); with chi = b/(2 alpha) the coefficients are (alpha, b^2/(4 alpha)) "
+        f"({coeffs}) and b <= a + k1 w. For beta T <= 1, b = a + k1 w exactly ({same_below}), so the reduced "
+        "inequality 2 k1 w > (k1 w + a)^2 is unchanged there (the paper's infeasible case R w <= 1); for "
+        f"beta T > 1, (a + k1 w)^2 - b^2 = 4 a k1 w > 0 ({better_above}): strictly weaker conditions.",
+        None if ok else "see evidence")

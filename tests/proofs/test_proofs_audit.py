@@ -68,13 +68,28 @@ def test_cli_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert len([line for line in out.splitlines() if line.startswith("(")]) == len(EQUATIONS)
 
 
-def test_cli_json_subprocess() -> None:
-    """The real entry point, as a user runs it."""
-    js = subprocess.run([sys.executable, "-m", "proofs", "--json"], capture_output=True, text=True, cwd=ROOT)
-    assert js.returncode == 0
-    rows = json.loads(js.stdout)
+def test_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
+    from proofs.__main__ import main
+    assert main(["--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)
     assert {r["step"] for r in rows} >= set(EQUATIONS)
     assert all(set(r) == {"step", "status", "claim", "evidence", "corrected"} for r in rows)
+
+
+def test_cli_errata_option(tmp_path: Path) -> None:
+    from proofs import run_audit
+    from proofs.__main__ import main
+    target = tmp_path / "errata.md"
+    assert main(["--errata", str(target)]) == 0
+    assert target.read_text() == render(run_audit())
+
+
+@pytest.mark.slow
+def test_entry_point_runs_as_a_module() -> None:
+    """``python -m proofs --json`` as a user runs it: exit 0 and valid JSON."""
+    out = subprocess.run([sys.executable, "-m", "proofs", "--json"], capture_output=True, text=True, cwd=ROOT)
+    assert out.returncode == 0, out.stderr
+    assert len(json.loads(out.stdout)) >= len(EQUATIONS)
 
 
 def test_committed_errata_is_up_to_date(audit: dict[str, ProofStep]) -> None:

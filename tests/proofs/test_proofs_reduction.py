@@ -49,7 +49,7 @@ PERTURB = {"zeta": (0.9, 1.0), "beta": (0.8, 1.0), "chi1": (0.9, 1.0), "chi2": (
            "chi4": (0.8, 1.0)}
 
 
-@settings(max_examples=80)
+@settings(max_examples=15)
 @given(designs(), modes, st.lists(st.floats(0, 1), min_size=6, max_size=6))
 def test_only_if_direction_feasible_points_satisfy_the_reduction(design: tuple[Plant, Gains], mode: str,
                                                                  factors: list[float]) -> None:

@@ -1,0 +1,62 @@
+"""Hypothesis spot checks of the scalar facts and lemmas: Lemma 2, Poincare-Wirtinger, the log bound,
+(35)-(36), (51), (57)-(59)."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import example, given
+from hypothesis import strategies as st
+
+from conftest import coefficient, field_values, positive
+
+lengths = st.floats(0.05, 30, allow_nan=False)
+
+
+@given(st.lists(coefficient, min_size=1, max_size=5), lengths, st.floats(0, 1))
+def test_lemma2_pointwise(a: list[float], s: float, frac: float) -> None:
+    """psi(z)^2 <= z int_0^z psi'^2 <= s int_0^s psi'^2 for psi(0) = 0."""
+    z = frac * s
+    f = field_values(a, [0.0], s)
+    from numpy.polynomial import Polynomial
+    scale = Polynomial([0.0, 1.0 / s])
+    p = sum((ak * scale ** (k + 1) for k, ak in enumerate(a)), Polynomial([0.0]))
+    dp2 = (p.deriv() ** 2).integ()
+    assert p(z) ** 2 <= z * (dp2(z) - dp2(0)) * (1 + 1e-9) + 1e-12
+    assert p(z) ** 2 <= s * f["I_dp2"] * (1 + 1e-9) + 1e-12
+
+
+@given(st.lists(coefficient, min_size=1, max_size=6), lengths)
+def test_poincare_wirtinger(a: list[float], s: float) -> None:
+    f = field_values(a, [0.0], s)
+    assert f["I_pp"] <= 4 * s * s / math.pi ** 2 * f["I_dp2"] * (1 + 1e-9) + 1e-12
+
+
+@given(st.floats(0, 1e6, allow_nan=False))
+def test_log_bound(x: float) -> None:
+    assert math.log1p(x) <= x + 1e-15
+
+
+@given(st.floats(-50, 50, allow_nan=False), positive)
+@example(0.7717, 1.0)
+def test_tanh_facts_57_58_59(ub: float, uM: float) -> None:
+    w = ub / uM
+    eta = 4 / (math.exp(w) + math.exp(-w)) ** 2 if abs(w) < 300 else 0.0
+    assert abs(uM * math.tanh(w)) <= uM
+    assert 0 <= eta <= 1
+    assert abs(ub * eta) <= uM / 2
+
+
+@given(positive, positive, st.floats(0.001, 0.999), st.floats(-1, 1), positive)
+def test_sandwich_35_36(Ha: float, Hb: float, varpi: float, frac: float, _unused: float) -> None:
+    Hc = frac * varpi * Hb                      # |Hc| <= varpi Hb, i.e. (34)
+    H = Ha + Hb + Hc
+    assert (1 - varpi) * Hb <= Hb + Hc <= (1 + varpi) * Hb
+    sigma1, sigma2 = min(1 - varpi, 1), max(1 + varpi, 1)
+    assert sigma1 * (Ha + Hb) <= H * (1 + 1e-12) and H <= sigma2 * (Ha + Hb) * (1 + 1e-12)
+
+
+@given(st.floats(0, 10), st.floats(0, 1))
+def test_51_disturbance_bound(D: float, frac: float) -> None:
+    d = frac * D
+    assert d * d <= D * D
