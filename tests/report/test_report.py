@@ -83,7 +83,11 @@ def test_simulation_numbers_match_simulate_command(quick_report: tuple[str, dict
                                       *extra])
         for name in ("max_abs_boundary_deflection", "first_breach_time", "max_abs_u", "max_abs_ub", "x_min",
                      "x_max", "u_sign_changes", "saturated_fraction", "finite", "t_end_reached"):
-            assert sim_numbers[key][name] == pytest.approx(out[name], rel=1e-12), (key, name)
+            expected = out[name]
+            if expected is None or isinstance(expected, bool):
+                assert sim_numbers[key][name] == expected, (key, name)
+            else:
+                assert sim_numbers[key][name] == pytest.approx(expected, rel=1e-12), (key, name)
 
 
 def test_proof_statuses_match_proofs_command(quick_report: tuple[str, dict, Path],
