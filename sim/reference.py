@@ -114,3 +114,65 @@ class ModalModel:
         if not sol.success:
             raise RuntimeError(f"modal reference integration failed: {sol.message}")
         return phi_s @ sol.y[:beta.size]
+
+
+def method_of_lines(plant: Any, gains: Any, *, p0: Callable[[Any], Any], pdot0: Callable[[Any], Any] | None = None,
+                    disturbance: Callable[[Any], Any] | None = None, free: bool = False, omega_x: float | None = None,
+                    x0: float = 0.0, ub0: float = 0.0, dz: float = 0.05, times: NDArray[np.float64],
+                    controller_uses_d: bool = False, rtol: float = 1e-10, atol: float = 1e-12) -> dict[str, Any]:
+    """The semi-discrete closed loop (the scheme's spatial discretisation, exact in time), by DOP853.
+
+    State: p and p_t at nodes 1..n, ub and x.  The tip and interior accelerations are those of
+    :func:`sim.scheme.model_acceleration` with the true d; the controller sees p'(s,t), p_t'(s,t)
+    through the same one-sided differences as the scheme and p_tt'(s,t) from the model (with
+    d only if ``controller_uses_d``).  The finite-difference scheme is a second-order time
+    discretisation of exactly this system, so it must converge to it as dt -> 0: a check of the
+    time coupling of string, controller and auxiliary states that shares no time stepping with it.
+    Returns p(s,t), u, ub, x at ``times``.
+    """
+    from .control import ControllerConstants, control_law
+    from .grid import Grid
+    from .scheme import model_acceleration
+
+    pf, gf = plant.as_floats(), gains.as_floats()
+    grid = Grid(pf["s"], dz)
+    z = grid.z
+    n = grid.n
+    consts = ControllerConstants(kappa=gf["kappa"], k1=gf["k1"], k2=gf["k2"], k3=gf["k3"], k4=gf["k4"], uM=gf["uM"],
+                                 B=gf["B"], omega_x=gf["omega_x"] if omega_x is None else float(omega_x),
+                                 T=pf["T"], M=pf["M"]).as_array()
+    law = control_law.py_func
+    dist = disturbance if disturbance is not None else (lambda t: 0.0)
+    m, c, T, M = pf["m"], pf["c"], pf["T"], pf["M"]
+
+    def slope(f: NDArray[np.float64]) -> float:
+        return float((3.0 * f[-1] - 4.0 * f[-2] + f[-3]) / (2.0 * dz))
+
+    def evaluate(t: float, y: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float,
+                                                            float, float]:
+        p = np.concatenate([[0.0], y[:n]])
+        v = np.concatenate([[0.0], y[n:2 * n]])
+        ub, x = float(y[2 * n]), float(y[2 * n + 1])
+        d = float(np.asarray(dist(t), dtype=float))
+        if free:
+            u, ubdot, xdot = 0.0, 0.0, 0.0
+        else:
+            u = consts[5] * math.tanh(ub / consts[5])
+            a_ctrl = model_acceleration(p, v, u + (d if controller_uses_d else 0.0), None, m, c, T, M, dz)
+            out = law(p[-1], v[-1], slope(p), slope(v), slope(a_ctrl), ub, x, consts)
+            ubdot, xdot = float(out[14]), float(out[15])
+        a = model_acceleration(p, v, u + d, None, m, c, T, M, dz)
+        return p, a, u, ubdot, xdot, d
+
+    def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        _, a, _, ubdot, xdot, _ = evaluate(t, y)
+        return np.concatenate([y[n:2 * n], a[1:], [ubdot, xdot]])
+
+    p_init = np.asarray(p0(z), dtype=float)
+    v_init = np.zeros_like(z) if pdot0 is None else np.asarray(pdot0(z), dtype=float)
+    y0 = np.concatenate([p_init[1:], v_init[1:], [ub0, x0]])
+    sol = solve_ivp(rhs, (float(times[0]), float(times[-1])), y0, method="DOP853", t_eval=times, rtol=rtol, atol=atol)
+    if not sol.success:
+        raise RuntimeError(f"method-of-lines reference failed: {sol.message}")
+    u = np.array([evaluate(t, sol.y[:, j])[2] for j, t in enumerate(sol.t)])
+    return {"t": sol.t, "p_s": sol.y[n - 1], "u": u, "ub": sol.y[2 * n], "x": sol.y[2 * n + 1]}

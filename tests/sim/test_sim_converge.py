@@ -92,3 +92,27 @@ def test_converge_cli(capsys) -> None:
     code = main(["converge", "--t-end", "20", "--quiet"])
     text = capsys.readouterr().out
     assert code == 1 and "NOT CONVERGED" in text and "refinement in dz" in text
+
+
+def test_closed_loop_converges_to_the_method_of_lines_solution_at_second_order() -> None:
+    """Time coupling of string, controller and auxiliary states, against the same semi-discrete
+    closed loop integrated by DOP853 (rtol 1e-10).  Tame loop: omega_x = 1e-6, p(z,0) = 0.001 z.
+
+    Measured over 5 s (dt = 2e-4, 1e-4, 5e-5): u differs by 8.9e-6, 2.2e-6, 5.6e-7; x by
+    1.4e-7, 3.6e-8, 9.0e-9; p(s,t) by 3.0e-9, 7.5e-10, 1.9e-10.
+    """
+    from sim.reference import method_of_lines
+    from sim.verification import observed_orders
+
+    times = np.arange(0, 5.0 + 1e-9, 0.01)
+    ref = method_of_lines(PAPER_PLANT, PAPER_GAINS, p0=lambda z: 0.001 * np.asarray(z), omega_x=1e-6,
+                          disturbance=lambda t: 0.1 * np.sin(2 * t), times=times)
+    diffs: dict[str, list[float]] = {k: [] for k in ("p_s", "u", "ub", "x")}
+    for dt in (2e-4, 1e-4, 5e-5):
+        tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=lambda z: 0.001 * z, omega_x=1e-6, t_end=5.0, dt=dt,
+                          store_every=int(round(0.01 / dt)))
+        for k in diffs:
+            diffs[k].append(float(np.abs(tr.signals[k] - ref[k]).max()))
+    assert diffs["u"][1] < 5e-6 and diffs["p_s"][1] < 2e-9
+    for k, values in diffs.items():
+        assert all(1.9 < q < 2.1 for q in observed_orders(values)), (k, values)
