@@ -30,7 +30,7 @@ def run_audit() -> tuple[ProofStep, ...]:
     return tuple(lemmas + equations + rest)
 
 
-def inequality_claims() -> dict[str, "Claim"]:
+def inequality_claims() -> dict[str, Claim]:
     """Every certified inequality of the audit that holds for all admissible values, by a unique name.
 
     The numeric spot checks and the mutation tests run over this registry.

@@ -17,13 +17,14 @@ An identity ``lhs = rhs`` is certified when ``lhs - rhs`` simplifies to zero.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
-from typing import Any, Callable, Mapping
+from enum import StrEnum
+from typing import Any
+from collections.abc import Callable, Mapping
 
 import sympy as sp
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     """The verdict on one step."""
 
     VERIFIED = "verified"
@@ -216,7 +217,7 @@ class Claim:
             return certify_identity(self.lhs, self.rhs, self.substitutions)
         return certify(self.lhs, self.rhs, self.terms, self.substitutions)
 
-    def replace_rhs(self, rhs: sp.Expr) -> "Claim":
+    def replace_rhs(self, rhs: sp.Expr) -> Claim:
         """The same claim with another right-hand side (for mutation tests)."""
         return Claim(self.step, self.kind, self.lhs, rhs, self.terms, self.substitutions)
 

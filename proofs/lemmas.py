@@ -13,13 +13,13 @@
 from __future__ import annotations
 
 from fractions import Fraction
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import sympy as sp
 
-from .core import (Claim, Fact, ProofStep, SQUARE, Status, Term, certify, is_zero, square)
-from .symbols import Id2, Ip, Ip2, Ipp, s, nu
+from .core import (Claim, Fact, ProofStep, SQUARE, Status, Term, is_zero, square)
+from .symbols import Ip, Ip2, s, nu
 
 psi1, psi2 = sp.symbols("psi1 psi2", real=True)
 
@@ -34,7 +34,7 @@ NONNEGATIVE_H = Fact("Ha, Hb >= 0", "Ha >= 0 (|v1| < B) and Hb >= 0 (sum of inte
                      "(31)")
 
 
-@lru_cache(maxsize=None)
+@cache
 def poincare_condition(C_: sp.Expr) -> Any:
     """Where int p^2 <= C_ int p'^2 holds for all p with p(0) = 0: C_ >= 4 s^2/pi^2, solved for s."""
     ratio = sp.simplify(C_ * sp.pi ** 2 / (4 * s ** 2))
@@ -44,7 +44,7 @@ def poincare_condition(C_: sp.Expr) -> Any:
     return sp.simplify(solved.subs(s, s)) if solved is not None else sp.Ge(ratio, 1)
 
 
-@lru_cache(maxsize=None)
+@cache
 def poincare_fact(C_: sp.Expr) -> Fact:
     """The fact C_ int p'^2 - int p^2 >= 0, with the condition on s under which it holds."""
     condition = poincare_condition(C_)
@@ -109,7 +109,7 @@ def cauchy_schwarz_kernel_ok(degree: int = 3) -> bool:
     """
     zz, a, b = sp.symbols("zz a b", positive=True)
     coeffs = sp.symbols(f"f0:{degree + 1}", real=True)
-    f = lambda u: sum(cf * u ** k for k, cf in enumerate(coeffs))  # noqa: E731
+    f = lambda u: sum(cf * u ** k for k, cf in enumerate(coeffs))
     lhs = zz * sp.integrate(f(a) ** 2, (a, 0, zz)) - sp.integrate(f(a), (a, 0, zz)) ** 2
     rhs = sp.integrate(sp.integrate((f(a) - f(b)) ** 2, (a, 0, zz)), (b, 0, zz)) / 2
     return is_zero(lhs - rhs)

@@ -107,7 +107,10 @@ def integral_square(a: sp.Expr, b: sp.Expr) -> sp.Expr:
 
 # --- the coefficients of (43), i.e. conditions (44)-(50), for a Poincare constant C
 #     and a Young factor y in (42) (printed: C = s, y = 1) -------------------------
-def condition_quantities(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> dict[str, sp.Expr]:
+ONE = sp.Integer(1)
+
+
+def condition_quantities(C_: sp.Expr = s, y_: sp.Expr = ONE) -> dict[str, sp.Expr]:
     """(44)-(50) as expressions: the names are the equation numbers."""
     w = zeta * T
     a = sp.Abs(beta * T - 1)

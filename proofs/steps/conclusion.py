@@ -13,7 +13,7 @@ from typing import Any
 
 import sympy as sp
 
-from ..core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, certify, is_zero, square
+from ..core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
 from ..lemmas import LEMMA2_POINTWISE, LOG_BOUND, NONNEGATIVE_H, cosh_facts_ok
 from ..symbols import Hb_of, Id2, Ip2, L, M, Pds, Ps, Q, T, X, dd, k4, m, s, v1, v2, v3, zeta
 from .conditions import ASSUMPTION1

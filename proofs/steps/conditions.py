@@ -12,7 +12,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..core import Fact, ProofStep, Status, Term, certify, is_zero
-from ..symbols import (B, C, Id2, Ip2, Pds, Ps, Q, X, condition_quantities, dd, k4, s, v1, v2, v3, y)
+from ..symbols import (ONE, B, C, Id2, Ip2, Pds, Ps, X, condition_quantities, dd, k4, s, v1, v2, v3, y)
 from .derivatives import rhs_43
 
 ASSUMPTION1 = Fact("Assumption 1", "|d(t)| <= D", "Assumption 1")
@@ -29,7 +29,7 @@ ROLE = {
 }
 
 
-def rewritten_43(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> sp.Expr:
+def rewritten_43(C_: sp.Expr = s, y_: sp.Expr = ONE) -> sp.Expr:
     """(43) rebuilt from the condition quantities (44)-(50)."""
     q = condition_quantities(C_, y_)
     gap = B ** 2 - v1 ** 2
@@ -38,7 +38,7 @@ def rewritten_43(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> sp.Expr:
             + X + dd ** 2)
 
 
-def coefficients_match(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> bool:
+def coefficients_match(C_: sp.Expr = s, y_: sp.Expr = ONE) -> bool:
     """sympy: (43) as transcribed equals its rewriting through (44)-(50)."""
     return is_zero(rhs_43(C_, y_) - rewritten_43(C_, y_))
 

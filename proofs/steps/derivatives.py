@@ -16,7 +16,7 @@ import sympy as sp
 
 from ..core import SQUARE, Claim, ProofStep, Status, Term, is_zero, square
 from ..lemmas import eigenfunction, field_integrals, poincare_term, young_integral_term
-from ..symbols import (BARRIER, B, Id2, Ip, Ip2, Ipp, Pds, Ps, Q, T, X, beta, c, chi1, chi2, chi3,
+from ..symbols import (ONE, BARRIER, B, Id2, Ip, Ip2, Ipp, Pds, Ps, Q, T, X, beta, c, chi1, chi2, chi3,
                        chi4, dd, k1, k2, k3, k4, m, s, v1, v2, v3, y, zeta, C)
 
 _e = sp.symbols("e", nonnegative=True)   # |beta T - 1| in the two sign cases
@@ -40,7 +40,7 @@ def integration_by_parts_ok() -> dict[str, bool]:
 
 
 @lru_cache(maxsize=4)
-def manufactured_solution_ok(length: sp.Expr = sp.Integer(2)) -> dict[str, bool]:
+def manufactured_solution_ok(length: int = 2) -> dict[str, bool]:
     """An exact solution of (1) with (2) reproduces (37) and the identity of (42).
 
     p = e^{lam t} sin(z) with m lam^2 + c lam + T = 0 (m = 1, c = 5, T = 1, real lam),
@@ -52,7 +52,7 @@ def manufactured_solution_ok(length: sp.Expr = sp.Integer(2)) -> dict[str, bool]
     p = sp.exp(lam * tt) * sp.sin(zz)
     assert is_zero(sp.diff(p, tt, 2) + 5 * sp.diff(p, tt) - sp.diff(p, zz, 2))
     pt, pz = sp.diff(p, tt), sp.diff(p, zz)
-    integ = lambda f: sp.integrate(f, (zz, 0, length))  # noqa: E731
+    integ = lambda f: sp.integrate(f, (zz, 0, length))
     hb = integ(pt ** 2) / 2 + integ(pz ** 2) / 2
     hc = integ(p * pt)
     hb_formula = (T * pz * pt).subs(zz, length) - c * integ(pt ** 2)
@@ -115,14 +115,15 @@ def claim_41(z1: sp.Expr = v1) -> Claim:
 
 # --- (42) ----------------------------------------------------------------------------
 
-def rhs_42(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1), alpha: sp.Expr = beta) -> sp.Expr:
+def rhs_42(C_: sp.Expr = s, y_: sp.Expr = ONE, alpha: sp.Expr = beta) -> sp.Expr:
     """(42) with Poincare constant C_, Young factor y_; printed: C = s, y = 1, alpha for beta."""
     return (-(beta * T - alpha * chi3 * c * y_ * C_) * Ip2 + beta * T * v1 * Ps
             + (beta * m + beta * c * y_ / chi3) * Id2)
 
 
-def claim_42(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1), alpha: sp.Expr = beta) -> Claim:
+def claim_42(C_: sp.Expr = s, y_: sp.Expr = ONE, alpha: sp.Expr = beta) -> Claim:
     """(42) certified with y = 1 (printed Lemma 1, nu = 1/chi3) or y = 1/2 (Young with 1/2)."""
+    terms: tuple[Term, ...]
     if y_ == 1:
         terms = (poincare_term(beta * c * chi3, C_),
                  young_integral_term(beta * c / chi3, chi3, sp.Rational(1, 2)),
@@ -177,7 +178,7 @@ def rhs_30() -> sp.Expr:
             + X - k4 * v3 ** 2 + dd ** 2)
 
 
-def rhs_43(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> sp.Expr:
+def rhs_43(C_: sp.Expr = s, y_: sp.Expr = ONE) -> sp.Expr:
     """(43) as printed (C = s, y = 1), transcribed term by term."""
     w = zeta * T
     a = sp.Abs(beta * T - 1)
@@ -188,7 +189,7 @@ def rhs_43(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> sp.Expr:
             - (w / 2 - k1 * w * chi1 / 2 - a * chi4 / 2) * _q * Ps ** 2 + X + dd ** 2)
 
 
-def claims_43(C_: sp.Expr = s, y_: sp.Expr = sp.Integer(1)) -> list[tuple[str, Claim]]:
+def claims_43(C_: sp.Expr = s, y_: sp.Expr = ONE) -> list[tuple[str, Claim]]:
     """(30) + (41) + (42) <= (43), in the two cases beta T >= 1 and beta T <= 1."""
     lhs = rhs_30() + rhs_41() + rhs_42(C_, y_)
     out = []

@@ -9,15 +9,15 @@ substitution that makes every symbol positive.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import sympy as sp
 
 from ..core import INTEGRAL_SQUARE, Claim, Fact, ProofStep, Status, Term, certify
-from ..lemmas import (NONNEGATIVE_H, SHARP_POINCARE, eigenfunction, field_integrals, poincare_term,
+from ..lemmas import (NONNEGATIVE_H, eigenfunction, field_integrals, poincare_term,
                       young_integral_term)
-from ..symbols import Hb_of, Hc_of, Id2, Ip, Ip2, Ipp, T, beta, m, s, zeta
+from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, m, s, zeta
 
 _a, _b = sp.symbols("a b", nonnegative=True)
 
@@ -68,7 +68,7 @@ def _second_inequality(C_: sp.Expr, omega_of: Any) -> list[tuple[str, Claim]]:
     return out
 
 
-@lru_cache(maxsize=None)
+@cache
 def conclusion_checks(sign: int, omega_of: Any) -> tuple[Any, ...]:
     """The certificates of :func:`_conclusion` (computed once; used by (33) and (34))."""
     return tuple(c.check() for _, c in _conclusion(sign, omega_of))

@@ -182,7 +182,7 @@ def no_root_certificate() -> bool:
     # quad = ((R + d) w - 1)^2 + 2 d w >= 0 ... check the certificate
     cert = certify(sp.Integer(0), quad, (Term(1, square((R + d) * w - 1), SQUARE),
                                          Term(2 * d, w, POSITIVE_W)))
-    expand_ok = is_zero(sp.expand(((k1 * w + 1 - R * w) ** 2 - 2 * k1 * w)) - ((k1 - R) ** 2 * w ** 2 - 2 * R * w + 1))
+    expand_ok = is_zero(sp.expand((k1 * w + 1 - R * w) ** 2 - 2 * k1 * w) - ((k1 - R) ** 2 * w ** 2 - 2 * R * w + 1))
     return cert.ok and expand_ok
 
 

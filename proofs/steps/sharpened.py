@@ -17,7 +17,7 @@ import sympy as sp
 from stabcheck import conditions as checker
 from stabcheck.params import Plant
 
-from ..core import INTEGRAL_SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero
+from ..core import Claim, Fact, ProofStep, Status, Term, is_zero
 from ..lemmas import SHARP_POINCARE, pi_lower_step, poincare_term, wirtinger_step, young_integral_term
 from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, condition_quantities, m, nu, s, zeta
 from . import derivatives, lyapunov
@@ -108,8 +108,9 @@ def checker_conditions_match() -> dict[str, bool]:
     return out
 
 
-SAMPLE_PLANTS = tuple(Plant(s=sv, c="0.5", m=mv, T=Tv, M=2, D="0.1")
-                      for sv in ("0.5", 1, "2.5", 3, 12) for mv, Tv in (("0.1", 5), (7, 2)))
+SAMPLE_PLANTS = tuple(Plant(s=Fraction(sv), c=Fraction("0.5"), m=Fraction(mv), T=Fraction(Tv), M=Fraction(2),
+                            D=Fraction("0.1"))
+                      for sv in ("0.5", "1", "2.5", "3", "12") for mv, Tv in (("0.1", "5"), ("7", "2")))
 
 
 def steps() -> list[ProofStep]:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 import os
-from typing import Any, Mapping
+from typing import Any
+from collections.abc import Mapping
 
-import numpy as np
 import pytest
 import sympy as sp
 from hypothesis import HealthCheck, settings

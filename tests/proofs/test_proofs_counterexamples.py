@@ -21,8 +21,8 @@ def integral(f, a: float, b: float) -> float:
 def test_33_counterexample_s3() -> None:
     s = 3.0
     k = math.pi / (2 * s)
-    p = lambda z: math.sin(k * z)  # noqa: E731
-    dp = lambda z: k * math.cos(k * z)  # noqa: E731
+    p = lambda z: math.sin(k * z)
+    dp = lambda z: k * math.cos(k * z)
     lhs = integral(lambda z: p(z) * p(z), 0, s)               # |Hc|/(beta m) with pdot = p
     rhs = s / 2 * integral(lambda z: dp(z) ** 2, 0, s) + integral(lambda z: p(z) ** 2, 0, s) / 2
     assert lhs > rhs + 0.1
@@ -32,8 +32,8 @@ def test_33_counterexample_s3() -> None:
 def test_lemma2_integrated_with_constant_s_fails_beyond_pi2_over_4() -> None:
     for s in (2.6, 3.0, 10.0):
         k = math.pi / (2 * s)
-        ip = integral(lambda z: math.sin(k * z) ** 2, 0, s)
-        ip2 = integral(lambda z: (k * math.cos(k * z)) ** 2, 0, s)
+        ip = integral(lambda z, k=k: math.sin(k * z) ** 2, 0, s)
+        ip2 = integral(lambda z, k=k: (k * math.cos(k * z)) ** 2, 0, s)
         assert ip > s * ip2
     s = 2.4          # below pi^2/4 = 2.467 the constant s is valid for this (extremal) function
     k = math.pi / (2 * s)
@@ -43,10 +43,10 @@ def test_lemma2_integrated_with_constant_s_fails_beyond_pi2_over_4() -> None:
 def test_42_counterexample_s20() -> None:
     s, beta, c, m, T, chi3 = 20.0, 1.0, 1.0, 1.0, 1.0, 1.0
     k = math.pi / (2 * s)
-    p = lambda z: math.sin(k * z)  # noqa: E731
-    pd = lambda z: -chi3 / 2 * p(z)  # noqa: E731
-    ddp = lambda z: -k * k * p(z)  # noqa: E731
-    pdd = lambda z: (T * ddp(z) - c * pd(z)) / m  # noqa: E731
+    p = lambda z: math.sin(k * z)
+    pd = lambda z: -chi3 / 2 * p(z)
+    ddp = lambda z: -k * k * p(z)
+    pdd = lambda z: (T * ddp(z) - c * pd(z)) / m
     hc_dot = beta * m * integral(lambda z: pd(z) ** 2 + p(z) * pdd(z), 0, s)   # d/dt beta m int p pdot
     dp_s = k * math.cos(k * s)
     bound = (-(beta * T - beta * chi3 * c * s) * integral(lambda z: (k * math.cos(k * z)) ** 2, 0, s)
@@ -65,7 +65,7 @@ def test_42_alpha_literal_counterexample() -> None:
 
 def test_theorem_p2_not_bounded_by_energy() -> None:
     for n in (10, 100, 1000):
-        energy = integral(lambda z: math.cos(n * z) ** 2, 0, 1)                 # int p_n'^2
+        energy = integral(lambda z, n=n: math.cos(n * z) ** 2, 0, 1)                 # int p_n'^2
         assert energy <= 0.5 + 1 / (4 * n) + 1e-12
         assert abs(-n * math.sin(n * math.pi / (2 * n))) == n               # |p_n''| at z = pi/(2n)
     assert conclusion.p2_counterexample()["unbounded curvature"]
@@ -73,7 +73,7 @@ def test_theorem_p2_not_bounded_by_energy() -> None:
 
 def test_rho_is_not_a_positive_constant() -> None:
     rho0 = 0.01
-    rho = lambda t: rho0 + integral(lambda u: (u * u * math.cos(u) - 1) * math.exp(-(t - u)), 0, t)  # noqa: E731
+    rho = lambda t: rho0 + integral(lambda u: (u * u * math.cos(u) - 1) * math.exp(-(t - u)), 0, t)
     assert rho(math.pi) < 0
     assert abs(rho(60.0)) > 1000
     assert conclusion.rho_along_path()["negative"]

@@ -9,9 +9,9 @@ from hypothesis import strategies as st
 
 from proofs.steps.reduction import construct_point, margin, paper_verdicts, ratio_R, reduced_feasible
 from stabcheck.conditions import CONDITION_SETS, violated
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, Plant
+from stabcheck.params import Auxiliary, Gains, Plant
 
-rat = lambda lo, hi: st.fractions(min_value=Fraction(lo), max_value=Fraction(hi), max_denominator=40)  # noqa: E731
+rat = lambda lo, hi: st.fractions(min_value=Fraction(lo), max_value=Fraction(hi), max_denominator=40)
 modes = st.sampled_from(sorted(CONDITION_SETS))
 
 
@@ -60,7 +60,7 @@ def test_only_if_direction_feasible_points_satisfy_the_reduction(design: tuple[P
     assume(feasible and best is not None)
     base = construct_point(cs, plant, gains, Fraction(best).limit_denominator(10 ** 6)).as_fractions()
     perturbed = Auxiliary(**{k: v * Fraction(PERTURB[k][0] + f * (PERTURB[k][1] - PERTURB[k][0])).limit_denominator(1000)
-                             for (k, v), f in zip(base.items(), factors)})
+                             for (k, v), f in zip(base.items(), factors, strict=True)})
     values = cs.values(plant, gains, perturbed)
     assume(violated(values) == [])
     w = float(perturbed.zeta * plant.T)

@@ -7,8 +7,9 @@ certificate assumes (so the check is of the implication the step claims).
 
 from __future__ import annotations
 
-from functools import lru_cache
-from typing import Any, Callable
+from functools import cache
+from typing import Any
+from collections.abc import Callable
 
 import pytest
 import sympy as sp
@@ -22,7 +23,7 @@ from proofs.core import Claim
 CLAIMS = inequality_claims()
 
 
-@lru_cache(maxsize=None)
+@cache
 def compiled(name: str) -> tuple[list[sp.Symbol], Callable[..., float], list[Callable[..., float]], Any]:
     claim = CLAIMS[name]
     subs = dict(claim.substitutions)
@@ -43,7 +44,7 @@ def spot_check(name: str, data: Any, s_max: float | None = None) -> None:
     quantities = [q(*args) for q in qs]
     assume(all(q >= -1e-12 * (1 + abs(q)) for q in quantities))
     slack, scale = f(*args)
-    assert slack >= -1e-9 * (1 + scale), (name, dict(zip(map(str, syms), args)), slack)
+    assert slack >= -1e-9 * (1 + scale), (name, dict(zip(map(str, syms), args, strict=True)), slack)
 
 
 @pytest.mark.parametrize("name", sorted(CLAIMS))
