@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 import sim
 from sim.monitors import energy_balance
@@ -144,3 +146,38 @@ def test_instability_above_the_limit_is_real() -> None:
                      np.zeros((3, 25)), np.zeros(3, dtype=np.int64), np.array([0, -1, -1]),
                      np.zeros(scratch_size(n)))
     assert status == STATUS_NONFINITE
+
+
+# ---------------------------------------------------------------- invariants (hypothesis)
+finite = dict(allow_nan=False, allow_infinity=False)
+amplitudes = st.lists(st.floats(-0.1, 0.1, **finite), min_size=1, max_size=3)
+frequencies_st = st.lists(st.floats(0.1, 30.0, **finite), min_size=3, max_size=3)
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@example(amps=[0.1], freqs=[2.0, 2.0, 2.0], shape=[0.1, 0.0, 0.0], free=True)
+@given(amps=amplitudes, freqs=frequencies_st, shape=st.lists(st.floats(-0.05, 0.05, **finite), min_size=3, max_size=3),
+       free=st.booleans())
+def test_energy_balance_holds_for_any_disturbance_and_initial_shape(amps, freqs, shape, free) -> None:
+    """E(t) - E(0) = work of damping, u and d, for d(t) = sum a_k sin(w_k t) and p(z,0) = sum b_j z^(j+1)."""
+    bound = sum(abs(a) for a in amps)
+    dist = sim.Disturbance(lambda t: sum(a * np.sin(w * np.asarray(t)) for a, w in zip(amps, freqs, strict=False)),
+                           bound, "random sines")
+    p0 = lambda z: sum(b * np.asarray(z) ** (j + 1) for j, b in enumerate(shape))  # noqa: E731
+    if not free and abs(p0(1.0)) >= 0.12:
+        return
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=free, p0=p0, disturbance=dist, t_end=0.5, dt=1e-3,
+                      store_every=1, omega_x=1e-6)
+    if tr.t.size < 10:
+        return
+    balance = energy_balance(tr, PAPER_PLANT)
+    scale = max(float(np.abs(balance.energy).max()), abs(float(balance.disturbance_work[-1])), 1e-12)
+    assert balance.max_abs_residual < 1e-10 * scale + 1e-15
+
+
+@settings(max_examples=20, deadline=None, derandomize=True)
+@given(amplitude=st.floats(0.01, 1.0, **finite), excess=st.floats(1.01, 2.0, **finite))
+def test_disturbance_above_its_bound_is_refused(amplitude: float, excess: float) -> None:
+    dist = sim.Disturbance(lambda t: excess * amplitude * np.cos(np.asarray(t)), amplitude)
+    with pytest.raises(sim.SimulationError, match="exceeds its stated bound"):
+        sim.simulate(PAPER_PLANT, PAPER_GAINS, free=True, disturbance=dist, t_end=0.1)
