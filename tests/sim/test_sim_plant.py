@@ -163,7 +163,7 @@ def test_energy_balance_holds_for_any_disturbance_and_initial_shape(amps, freqs,
     bound = sum(abs(a) for a in amps)
     dist = sim.Disturbance(lambda t: sum(a * np.sin(w * np.asarray(t)) for a, w in zip(amps, freqs, strict=False)),
                            bound, "random sines")
-    p0 = lambda z: sum(b * np.asarray(z) ** (j + 1) for j, b in enumerate(shape))  # noqa: E731
+    p0 = lambda z: sum(b * np.asarray(z) ** (j + 1) for j, b in enumerate(shape))
     if not free and abs(p0(1.0)) >= 0.12:
         return
     tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=free, p0=p0, disturbance=dist, t_end=0.5, dt=1e-3,
