@@ -19,6 +19,11 @@ Statuses: **misprint** (a symbol slip; the intended form holds and is what later
 """
 
 
+#: the rows shown in the condition-set section
+CONDITION_SET_ROWS = ("Poincare-Wirtinger", "PI_LOWER", "corrected set", "sharpened (33)", "sharpened (42)",
+                      "condition sets", "beyond-family (43)", "reduction")
+
+
 def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
@@ -37,6 +42,14 @@ def render(steps: Iterable[ProofStep]) -> str:
                   f"**What is wrong.** {s.reason}.", "",
                   f"**Evidence.** {s.evidence}", "",
                   f"**Corrected.** {s.corrected}", ""]
+    sets = [s for s in steps if s.step in CONDITION_SET_ROWS]
+    if sets:
+        lines += ["## Corrected and sharpened condition sets", "",
+                  "What `stabcheck --mode corrected|sharpened` evaluates, and the reduction its infeasibility "
+                  "certificate rests on; each row machine-checked like the steps above.", ""]
+        for s in sets:
+            lines += [f"### {s.step}: {s.status.value}", "", f"**Claim.** {s.claim}", "",
+                      f"**Evidence.** {s.evidence}", ""]
     verified = [s.step for s in steps if s.status is Status.VERIFIED]
     lines += ["## Verified steps", "", ", ".join(verified) + ".", ""]
     return "\n".join(lines)
