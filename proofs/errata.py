@@ -20,7 +20,7 @@ Statuses: **misprint** (a symbol slip; the intended form holds and is what later
 
 
 #: the rows shown in the condition-set section
-CONDITION_SET_ROWS = ("Poincare-Wirtinger", "PI_LOWER", "corrected set", "sharpened (33)", "sharpened (42)",
+CONDITION_SET_ROWS = ("Poincare-Wirtinger", "PI_LOWER", "paper set", "corrected set", "sharpened (33)", "sharpened (42)",
                       "condition sets", "beyond-family (43)", "reduction")
 
 

@@ -82,18 +82,23 @@ def reduced_form() -> bool:
     return is_zero(value - (k1 * w + a) ** 2 / (2 * w))
 
 
-def beta_range() -> bool:
-    """Lemma 3 (omega beta < zeta) and the chi3 elimination give beta T < R w; inf |beta T - 1| = max(0, 1 - R w).
-
-    The reduced inequality increases in a >= 0, so the infimum of a is what matters; it is
-    approached (not attained when R w <= 1), which suffices because the inequality is strict.
-    """
-    omega = sp.symbols("omega", positive=True)
-    lemma3 = sp.solve_univariate_inequality(omega * beta < zeta, beta, relational=False)
-    via_w = lemma3 == sp.Interval.open(0, zeta / omega) or lemma3 == sp.Interval.Lopen(-sp.oo, zeta / omega) \
-        or lemma3 == sp.Interval.open(-sp.oo, zeta / omega)
+def beta_range() -> dict[str, bool]:
+    """With b = beta T and w = zeta T: Lemma 3 <=> b < w/omega, the chi3 elimination <=> b < w c/(m + c^2 y^2 C/T),
+    so the admissible b form (0, R w); inf over it of a = |b - 1| is max(0, 1 - R w); and the reduced
+    inequality increases in a >= 0, so only the infimum matters (approached, not attained when R w <= 1,
+    which suffices because the inequality is strict)."""
+    omega, b = sp.symbols("omega b", positive=True)
+    lemma3 = is_zero((omega * beta / zeta).subs({beta: b / T, zeta: w / T}) - omega * b / w)
+    chi3_form = is_zero((beta * (m + c ** 2 * y ** 2 * C / T) - c * zeta).subs({beta: b / T, zeta: w / T})
+                        - (b * (m + c ** 2 * y ** 2 * C / T) - c * w) / T)
+    e = sp.symbols("e", positive=True)
+    # R w <= 1: on (0, R w), |b - 1| = 1 - b, decreasing, infimum 1 - R w at the open end
+    below = is_zero(sp.Abs(b - 1).subs(b, 1 - e) - e) and bool(sp.diff(1 - b, b).is_negative)
+    # R w > 1: b = 1 is admissible and |b - 1| = 0 there
+    above = sp.Abs(b - 1).subs(b, 1) == 0
     grows = bool(sp.diff((k1 * w + a) ** 2, a).is_positive)
-    return via_w and grows
+    return {"Lemma 3 <=> b < w/omega": lemma3, "chi3 elimination <=> b < w c/(m + c^2 y^2 C/T)": chi3_form,
+            "inf a = 1 - R w (R w <= 1)": below, "inf a = 0 (R w > 1)": above, "increasing in a": grows}
 
 
 def margin(v_R: float, kappa1: float, w_: float) -> float:
@@ -194,7 +199,7 @@ def steps() -> list[ProofStep]:
         "tau1 = kappa1 - A/x - C'/(1-x)": reduced_tau1(),
         **{f"min {k}": v for k, v in cauchy_schwarz_minimum().items()},
         "(sqrt A + sqrt C')^2 = (kappa1 w + a)^2/(2w)": reduced_form(),
-        "beta range and monotonicity in a": beta_range(),
+        **beta_range(),
         "no root when kappa1 >= 2R": no_root_certificate(),
     }
     verdicts = paper_verdicts()

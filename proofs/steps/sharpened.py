@@ -167,6 +167,7 @@ def steps() -> list[ProofStep]:
                   f"per mode, (C, y, omega) equal at {len(SAMPLE_PLANTS)} plants (s from 1/2 to 12, m <> T): "
                   f"{matches}; condition expressions on sympy symbols: {expressions}.",
                   None if ok_data else "stabcheck.conditions and the audit disagree"),
+        paper_set_range(),
         combined_cross_terms(),
     ]
 
@@ -211,4 +212,23 @@ def combined_cross_terms() -> ProofStep:
         f"({coeffs}) and b <= a + k1 w. For beta T <= 1, b = a + k1 w exactly ({same_below}), so the reduced "
         "inequality 2 k1 w > (k1 w + a)^2 is unchanged there (the paper's infeasible case R w <= 1); for "
         f"beta T > 1, (a + k1 w)^2 - b^2 = 4 a k1 w > 0 ({better_above}): strictly weaker conditions.",
+        None if ok else "see evidence")
+
+
+def paper_set_range() -> ProofStep:
+    """The printed conditions are sound for s <= pi^2: (34) holds for every s, (42) for s <= pi^2."""
+    conclusion = [c for sg in (1, -1) for c in lyapunov.conclusion_checks(sg, lyapunov.printed_omega)]
+    widest = derivatives.claim_42_widest().check()
+    combined = [cl.check() for _, cl in derivatives.claims_43(s, 1)]
+    cx = derivatives.counterexample_42()
+    condition = sp.sstr(widest.conditions[0]) if widest.conditions else "none"
+    ok = all(c.unconditional for c in conclusion) and widest.ok and all(c.ok for c in combined) and cx["violated"]
+    return ProofStep(
+        "paper set", "the printed conditions (44)-(51) with Lemma 3 imply (43), hence (53), for every s <= pi^2 (the printed (42) fails beyond)",
+        Status.VERIFIED if ok else Status.GAP,
+        "printed varpi is valid for every s; printed tau2 = beta T - beta chi3 c s is valid iff s <= pi^2",
+        f"(34) with the printed varpi, every s: {all(c.unconditional for c in conclusion)}; (42) with C = s, y = 1: "
+        f"certified where {condition}; (43) from them: {all(c.ok for c in combined)}; for s > pi^2, (42) fails "
+        f"(counterexample at s = {cx['s']}). So at the paper's s = 1 the printed set is sound, and the "
+        "corrected set's omega = m max(s^2,1)/min(m,T) is more conservative than needed.",
         None if ok else "see evidence")

@@ -22,7 +22,7 @@ EXPECTED = {
     "Theorem 1: ub, eps": Status.GAP,
 }
 MUST_VERIFY = ("Lemma 1", "Lemma 2", "Poincare-Wirtinger", "PI_LOWER", "corrected set", "sharpened (33)",
-               "sharpened (42)", "condition sets", "reduction", "(30)", "(34)", "(43)", "(53)", "(54)")
+               "sharpened (42)", "condition sets", "reduction", "paper set", "beyond-family (43)", "(30)", "(34)", "(43)", "(53)", "(54)")
 
 
 def test_every_equation_and_lemma_has_a_step(audit: dict[str, ProofStep]) -> None:
