@@ -245,7 +245,7 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
             cache[key] = simulate(plant, gains, dt=step, dz=spacing, t_end=t_end, store_every=every, **run_kwargs)
             done += 1
             if progress is not None:
-                progress(done / len(jobs))
+                progress(done / (len(jobs) * (2 if perturbations > 0 else 1)))
         return cache[key]
 
     time_trajs = [get(step, spacing) for step, spacing in jobs[:levels]]
@@ -254,8 +254,15 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
                           min_ratio, tol, noise_floor)
     space_ladder = _ladder("dz", tuple([dz] + [j[1] for j in jobs[levels:]]), space_trajs, base_nodes,
                            sample_interval, rtol, min_ratio, tol, noise_floor)
-    stats = tuple(_perturbed(plant, gains, step, spacing, t_end, sample_interval, perturbations, perturbation_size,
-                             seed, run_kwargs) for step, spacing in jobs) if perturbations > 0 else ()
+    total_jobs = len(jobs) * (2 if perturbations > 0 else 1)
+    stats_list = []
+    for step, spacing in (jobs if perturbations > 0 else []):
+        stats_list.append(_perturbed(plant, gains, step, spacing, t_end, sample_interval, perturbations,
+                                     perturbation_size, seed, run_kwargs))
+        done += 1
+        if progress is not None:
+            progress(done / total_jobs)
+    stats = tuple(stats_list)
     codes = tuple(r["verdict_code"] for r in time_ladder.runs + space_ladder.runs[1:])
     settings = {"dt": dt, "dz": dz, "levels": levels, "t_end": t_end, "sample_interval": sample_interval,
                 "rtol": rtol, "min_ratio": min_ratio, "time_tolerance": tol, "noise_floor": noise_floor,
