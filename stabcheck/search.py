@@ -63,6 +63,11 @@ SOLVER = cp.CLARABEL
 SOLVER_OPTIONS: dict[str, Any] = {}
 
 
+#: Smallest zeta, beta or Young weight proposed by the feasibility program (see
+#: FeasibilityProgram.solve).
+CHI_FLOOR = 1e-9
+
+
 class SolverError(RuntimeError):
     """The solver returned a status other than optimal / infeasible, or failed."""
 
@@ -201,13 +206,18 @@ class FeasibilityProgram:
         if status == cp.INFEASIBLE:  # cannot happen: t is free; kept as a guard
             raise SolverError("feasibility program reported infeasible although t is unbounded below")
         zeta, beta, q = _val(self.zeta), _val(self.beta), _val(self.q)
+        # zeta, beta -> 0+ is optimal for some subsets (e.g. (44) alone); see CHI_FLOOR below
+        zeta, beta = max(zeta, CHI_FLOOR), max(beta, CHI_FLOOR)
         a = abs(beta * plant.as_floats()["T"] - 1)
         chi4 = q / a if a > 1e-14 and q > 0 else 1.0
+        # A Young weight whose supremum is at 0+ (chi2 -> 0 without (45), chi3 -> 0 without
+        # (49)) comes back as 0 or ~1e-15, which no rational rounding keeps positive; such a
+        # weight is lifted to CHI_FLOOR (the exact check decides whether the point holds).
         point = {
             "zeta": zeta, "beta": beta,
-            "chi1": _val(self.g) / zeta if zeta > 0 else np.nan,
-            "chi2": _val(self.h) / zeta if zeta > 0 else np.nan,
-            "chi3": _val(self.j) / beta if beta > 0 else np.nan,
+            "chi1": max(_val(self.g) / zeta, CHI_FLOOR) if zeta > 0 else np.nan,
+            "chi2": max(_val(self.h) / zeta, CHI_FLOOR) if zeta > 0 else np.nan,
+            "chi3": max(_val(self.j) / beta, CHI_FLOOR) if beta > 0 else np.nan,
             "chi4": chi4,
         }
         return FeasibilitySolution(_val(self.t), point, status)
