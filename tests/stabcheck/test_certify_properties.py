@@ -63,6 +63,8 @@ def test_verdict_point_and_solver_sign(design):
 @settings(max_examples=10)
 @given(designs(near_boundary=True))
 @example(("paper", PAPER_PLANT, PAPER_GAINS))
+# bug (fixed in search.py, CHI_FLOOR): the witness "without (45)" was missing for this design
+# (chi2 -> 0+ is optimal there and the solver's 7.8e-15 rounded to 0), although t* = 0.17
 @example(("corrected", PAPER_PLANT.replace(s=2), PAPER_GAINS.replace(k1="0.75")))
 def test_infeasibility_certificate(design):
     """(iv)"""

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from stabcheck.certify import (check_point, feasible_point, irreducible_subset,
                                smallest_infeasible_subsets)
 from stabcheck.conditions import CONDITION_NAMES, CONDITIONS, condition_set
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Plant
 from stabcheck.reduction import decide, k1_limit
 from stabcheck.search import feasibility_program
 
@@ -118,6 +118,12 @@ def test_monotone_in_the_subset(design, subset, extra):
 
 
 @given(designs(), SUBSETS)
+# bug (fixed in search.py, CHI_FLOOR): chi2 -> 0+ is optimal without (45), and the solver's
+# chi2 ~ 1e-15 rounded to 0 at every denominator, so no witness was returned although t* = 0.17
+@example(("corrected", PAPER_PLANT.replace(s=2), PAPER_GAINS.replace(k1="0.75")), ("(46)", "(47)", "lemma3"))
+# bug (fixed likewise): for (44) alone t* = 1 at zeta = 0, so chi1 = g/zeta was NaN
+@example(("paper", Plant(s=Fr(1, 5), c=Fr(1, 20), m=Fr(1, 50), T=Fr(1, 2), M=Fr(1, 5), D=Fr(1, 10)),
+          PAPER_GAINS.replace(k1=Fr(1, 20), k2=Fr(3, 10), k3=Fr(1, 10), k4=Fr(1, 10))), ("(44)",))
 def test_solver_sign_agrees_with_reduction_on_subsets(design, subset):
     """t* > 0 iff the elimination says feasible, on any subset (a band |t*| < 1e-6 is allowed,
     where the solver's tolerance does not decide the sign)."""
@@ -215,3 +221,58 @@ def test_k1_limit_is_the_boundary(mode, design):
     assert not decide(cs, plant, g.replace(k1=lim * (1 + Fr(1, 10 ** 9)))).feasible
     assert decide(cs, plant, g.replace(k1=lim * (1 - Fr(1, 10 ** 9)))).feasible
     assert decide(cs, plant, g.replace(k1=lim / 2)).feasible
+
+
+@given(designs())
+def test_mode_ordering(design):
+    """The modes are nested exactly as their coefficients say: for s >= 1 the corrected set is
+    the more demanding one (C = s^2 >= s, omega larger); for s <= 1 the paper's is; the sharpened
+    set (C = 4 s^2/pi^2 < s^2, y = 1/2, balanced omega) is never more demanding than the corrected."""
+    _, plant, g = design
+    feas = {m: decide(condition_set(m), plant, g).feasible for m in ("paper", "corrected", "sharpened")}
+    if plant.s >= 1 and feas["corrected"]:
+        assert feas["paper"]
+    if plant.s <= 1 and feas["paper"]:
+        assert feas["corrected"]
+    if feas["corrected"]:
+        assert feas["sharpened"]
+
+
+@given(designs(), st.integers(1, 10 ** 6))
+def test_larger_k3_never_hurts(design, factor):
+    mode, plant, g = design
+    cs = condition_set(mode)
+    if decide(cs, plant, g).feasible:
+        assert decide(cs, plant, g.replace(k3=g.k3 * (1 + Fr(factor, 1000)))).feasible
+
+
+@given(designs())
+@example(("paper", P, G.replace(k1=2 - Fr(1, 10 ** 9))))
+@example(("sharpened", P, G))
+def test_witness_from_the_elimination(design):
+    """reduction.witness builds an exactly valid point whenever the elimination says feasible,
+    and its tau1 does not exceed the elimination's supremum max G / (2 w)."""
+    from stabcheck.reduction import witness
+    mode, plant, g = design
+    cs = condition_set(mode)
+    red = decide(cs, plant, g)
+    aux = witness(cs, plant, g)
+    if not red.feasible:
+        assert aux is None
+        return
+    assert aux is not None, red.reason
+    assert printed_ok(mode, plant, g, aux)
+    tau1 = check_point(cs, plant, g, aux).raw["(47)"]
+    w = aux.zeta * plant.T
+    assert 2 * w * tau1 <= red.best_G * (1 + Fr(1, 10 ** 12)) or 2 * w * tau1 <= red.best_G + Fr(1, 10 ** 12)
+
+
+def test_remedy_on_the_paper_gains():
+    from stabcheck.certify import remedy
+    cs = condition_set("paper")
+    fix = remedy(cs, P, G, IIS)
+    assert fix is not None and fix.gain == "k1"
+    (lo, hi), = [iv for iv in fix.feasible_intervals if iv[1] > 1]
+    assert abs(hi - 2) < 1e-5          # the boundary k1 = 2R = 2, bisected to 1e-6
+    assert decide(cs, P, G.replace(k1=Fr(repr(hi)) * (1 - Fr(1, 10 ** 4)))).feasible
+    assert not decide(cs, P, G.replace(k1=Fr(repr(hi)) * (1 + Fr(1, 10 ** 4)))).feasible
