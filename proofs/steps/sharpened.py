@@ -81,6 +81,28 @@ def optimal_omega_tight() -> dict[str, Any]:
     return {"ratio": ratio, "equals sqrt(mK/T)": is_zero(ratio - sp.sqrt(m * K / T))}
 
 
+def young_family_tightness() -> dict[str, Any]:
+    """(42) with the pair (y chi3 C, y/chi3) holds for all fields iff 4 y^2 C >= K = 4 s^2/pi^2.
+
+    For p = sin(pi z/(2s)), pdot = -lam p, the ratio beta c |int p pdot| / (beta c (y chi3 C int p'^2 +
+    (y/chi3) int pdot^2)) is maximal at lam = chi3 sqrt(C/K), where it equals sqrt(K)/(2 y sqrt(C)).
+    Only y^2 C matters; the sharpened set attains the least admissible value y^2 C = K/4 (up to PI_LOWER).
+    """
+    from ..symbols import C as C_sym
+    from ..symbols import chi3
+    from ..symbols import y as y_sym
+    lam = sp.symbols("lam", positive=True)
+    K = SHARP_POINCARE
+    Ip_ = s / 2
+    ratio = lam * Ip_ / (y_sym * chi3 * C_sym * Ip_ / K + y_sym / chi3 * lam ** 2 * Ip_)
+    lam_star = chi3 * sp.sqrt(C_sym / K)
+    stationary = is_zero(sp.diff(ratio, lam).subs(lam, lam_star))
+    peak = is_zero(ratio.subs(lam, lam_star) - sp.sqrt(K) / (2 * y_sym * sp.sqrt(C_sym)))
+    sharpened_value = sp.Rational(1, 4) * sharpened_poincare()
+    return {"stationary at lam*": stationary, "peak = sqrt(K)/(2 y sqrt(C))": peak,
+            "sharpened y^2 C / (K/4)": float(sp.N(sharpened_value / (K / 4)))}
+
+
 def checker_matches(plants: tuple[Plant, ...]) -> dict[str, bool]:
     """Each mode of stabcheck.conditions has the coefficients this audit derives, at every plant."""
     out = {}
@@ -124,11 +146,13 @@ def steps() -> list[ProofStep]:
     corr43 = [cl.check() for _, cl in derivatives.claims_43(s ** 2, 1)]
     sharp43 = [cl.check() for _, cl in derivatives.claims_43(C_sharp, sp.Rational(1, 2))]
     tight = optimal_omega_tight()
+    family = young_family_tightness()
     matches = checker_matches(SAMPLE_PLANTS)
     expressions = checker_conditions_match()
     ok_corr = all(x.unconditional for x in corr33 + corr33b + [corr42] + corr43)
     ok_sharp33 = all(x.unconditional for x in c33) and tight["equals sqrt(mK/T)"]
-    ok_sharp42 = c42.unconditional and all(x.ok for x in sharp43)
+    ok_sharp42 = c42.unconditional and all(x.ok for x in sharp43) and family["stationary at lam*"] \
+        and family["peak = sqrt(K)/(2 y sqrt(C))"]
     ok_data = all(matches.values()) and all(expressions.values())
     omega_gap = []
     for plant in SAMPLE_PLANTS:
@@ -160,7 +184,10 @@ def steps() -> list[ProofStep]:
                   f"slack = (beta c chi3/2)(C int p'^2 - int p^2) + (beta c/(2 chi3)) int (chi3 p + pdot)^2: "
                   f"{c42.describe()}; (43) with these tau2, tau3: {all(x.ok for x in sharp43)}. Hence "
                   "(48) tau2 = beta T - beta chi3 c y C and (49) tau3 = c zeta - beta m - beta c y/chi3 with "
-                  "y = 1/2.", None if ok_sharp42 else "see evidence"),
+                  f"y = 1/2. Within this family only y^2 C matters (chi3 rescales): (42) holds for all fields iff "
+                  f"4 y^2 C >= 4 s^2/pi^2 ({family}); the sharpened set is at that optimum, the printed set "
+                  "(y^2 C = s) valid iff s <= pi^2, the corrected one (s^2) loose by pi^2.",
+                  None if ok_sharp42 else "see evidence"),
         ProofStep("condition sets", "stabcheck's modes paper, corrected, sharpened use exactly the audited "
                   "coefficients and conditions", Status.VERIFIED if ok_data else Status.ERROR,
                   "coefficients (C, y, omega) and the expressions (44)-(50), varpi compared exactly",

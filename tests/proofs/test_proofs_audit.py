@@ -96,3 +96,15 @@ def test_committed_errata_is_up_to_date(audit: dict[str, ProofStep]) -> None:
     from proofs import run_audit
     committed = (ROOT / "docs" / "errata.md").read_text()
     assert committed == render(run_audit()), "regenerate: python -m proofs --errata docs/errata.md"
+
+
+def test_cli_exit_status_2_when_a_check_crashes(monkeypatch: pytest.MonkeyPatch,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    import proofs.audit
+    from proofs.__main__ import main
+
+    def broken() -> None:
+        raise RuntimeError("boom")
+    monkeypatch.setattr(proofs.audit, "run_audit", broken)
+    assert main([]) == 2
+    assert "failed to run" in capsys.readouterr().err
