@@ -307,7 +307,8 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
     p_prev, p_curr, ctrl = _initial_state(setup, plant, free=free, p0=p0, pdot0=pdot0, x0=float(x0),
                                           ub0=float(ub0), d0=float(d_arr[0]), uses_d=controller_uses_d)
     params = dict(setup.base_parameters)
-    params.update({"x0": float(x0), "ub0": float(ub0), "disturbance": disturbance.to_dict(),
+    params.update({"x0": float(x0), "ub0": float(ub0),
+                   "disturbance": disturbance.to_dict() | {"within_plant_D": disturbance.bound <= float(plant.D)},
                    "initial_condition": _describe_initial(p0, pdot0)})
     n = setup.grid.n
     n_rec = setup.n_steps // setup.store_every + 2
@@ -415,7 +416,8 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
                                                        x0=float(x0_list[j]), ub0=float(ub0_list[j]),
                                                        d0=float(d_arr[j, 0]), uses_d=controller_uses_d)
         params = dict(setup.base_parameters)
-        params.update({"x0": float(x0_list[j]), "ub0": float(ub0_list[j]), "disturbance": dist.to_dict(),
+        params.update({"x0": float(x0_list[j]), "ub0": float(ub0_list[j]),
+                       "disturbance": dist.to_dict() | {"within_plant_D": dist.bound <= float(plant.D)},
                        "initial_condition": _describe_initial(p0s[j], pdots[j]), "ensemble_index": j})
         params_list.append(params)
     n_rec = setup.n_steps // setup.store_every + 2

@@ -55,7 +55,9 @@ class Trajectory:
     ``parameters`` : dict
         everything the run depends on: plant, gains, omega_x, x0, ub0, t_end, dt, dz,
         store_every, free, controller_uses_d, pddot_estimate, the disturbance and its
-        bound, the initial condition, the scheme and its stability limit.
+        bound (with ``within_plant_D``: whether that bound is at most the plant's D of
+        Assumption 1, which the proof's constants use), the initial condition, the scheme
+        and its stability limit.
     ``stop_reason``, ``stop_time``
         ``"completed"`` (``stop_time`` = t_end), ``"left_barrier_domain"`` (|p(s,t)| >= B
         at ``stop_time``; the control law is undefined there, so the run stops) or

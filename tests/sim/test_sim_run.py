@@ -70,7 +70,7 @@ def test_defaults_are_the_paper_and_are_recorded() -> None:
     assert par["dt"] == 1e-4 and par["dz"] == 0.05 and par["x0"] == 0.0 and par["ub0"] == 0.0
     assert par["omega_x"] == float(PAPER_GAINS.omega_x)
     assert par["pddot_estimate"] == "model" and par["controller_uses_d"] is False
-    assert par["disturbance"] == {"description": "0.1*sin(2*t)", "bound": 0.1}
+    assert par["disturbance"] == {"description": "0.1*sin(2*t)", "bound": 0.1, "within_plant_D": True}
     assert par["initial_condition"] == {"p0": "0.1*z", "pdot0": "0"}
     assert par["plant"]["M"]["float"] == 2.0 and par["gains"]["B"]["exact"] == "3/25"
     np.testing.assert_allclose(tr.p[0], 0.1 * tr.z)
