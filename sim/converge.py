@@ -147,6 +147,12 @@ def _run_summary(traj: Trajectory) -> dict[str, Any]:
     return out
 
 
+def _on_grid(t: np.ndarray, interval: float) -> np.ndarray:
+    """Mask of the instants that are multiples of ``interval``."""
+    k = np.rint(t / interval)
+    return np.abs(t - k * interval) <= 1e-9 * max(1.0, interval)
+
+
 def _sample(traj: Trajectory, name: str, base_nodes: int) -> np.ndarray:
     if name == "p_field":
         step = (traj.z.size - 1) // (base_nodes - 1)
@@ -167,14 +173,15 @@ def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], 
                             f"vs {b.stop_reason} at t = {b.stop_time:.6g} s)")
         elif abs(a.stop_time - b.stop_time) > time_tolerance:
             problems.append(f"{parameter} ladder: stop times differ: {a.stop_time:.6g} s vs {b.stop_time:.6g} s")
-        k = min(a.t.size, b.t.size)
-        # compare the instants both runs stored on the common sampling grid
-        ka = int(np.searchsorted(a.t, a.t[k - 1] + 1e-12))
-        common = min(ka, k)
-        until.append(float(a.t[common - 1]) if common else 0.0)
+        # compare the instants both runs stored on the common sampling grid (a run that stops
+        # also stores its last good level, which is off the grid: it is left out)
+        on_a = _on_grid(a.t, sample_interval)
+        on_b = _on_grid(b.t, sample_interval)
+        common = min(int(on_a.sum()), int(on_b.sum()))
+        until.append(float(a.t[on_a][common - 1]) if common else 0.0)
         for q in QUANTITIES:
-            xa = _sample(a, q, base_nodes)[:common]
-            xb = _sample(b, q, base_nodes)[:common]
+            xa = _sample(a, q, base_nodes)[on_a][:common]
+            xb = _sample(b, q, base_nodes)[on_b][:common]
             differences[q].append(float(np.abs(xa - xb).max()) if common else float("nan"))
     finest = trajs[-1]
     scales = {q: float(np.abs(_sample(finest, q, base_nodes)).max(initial=0.0)) for q in QUANTITIES}

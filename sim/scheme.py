@@ -43,7 +43,8 @@ semi-discrete model: the accelerations of the last three nodes from (1) and the
 tip equation (3) with the present p, p_t, u, and with d only if the controller is
 allowed to know it (``uses_d``), then the one-sided slope of those accelerations.
 ``pddot_mode = DIFFERENCE`` uses the causal backward difference of the measured
-p_t'(s,t): (p_t'(s,t^k) - p_t'(s,t^{k-1})) / dt (first order, no model needed).
+p_t'(s,t): (p_t'(s,t^k) - p_t'(s,t^{k-1})) / dt (first order, no model needed; on the
+first step, where no previous value exists, the model estimate).
 
 Two implementations: :func:`advance` (numba, compiled once and cached on disk) and
 :func:`run_numpy_reference`, a straightforward per-step numpy loop used to

@@ -116,3 +116,17 @@ def test_closed_loop_converges_to_the_method_of_lines_solution_at_second_order()
     assert diffs["u"][1] < 5e-6 and diffs["p_s"][1] < 2e-9
     for k, values in diffs.items():
         assert all(1.9 < q < 2.1 for q in observed_orders(values)), (k, values)
+
+
+def test_stopped_runs_are_compared_on_the_common_sampling_grid_only() -> None:
+    """A run that stops stores its last good level off the 0.01 s grid; it must not be compared."""
+    from sim.converge import _on_grid
+
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=20.0, store_every=100)
+    assert tr.stop_reason == "left_barrier_domain"
+    mask = _on_grid(tr.t, 0.01)
+    assert not mask[-1] and mask[:-1].all()
+    report = convergence_study(PAPER_PLANT, PAPER_GAINS, t_end=20.0, levels=2)
+    for ladder in (report.time, report.space):
+        for until in ladder.compared_until:
+            assert abs(until / 0.01 - round(until / 0.01)) < 1e-6
