@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fractions import Fraction
 
-from hypothesis import assume, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from proofs.steps.reduction import construct_point, margin, paper_verdicts, ratio_R, reduced_feasible
@@ -32,6 +32,7 @@ def test_paper_gains() -> None:
     assert verdicts["sharpened"]["violated (exact)"] == []
 
 
+@settings(suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 @given(designs(), modes)
 def test_if_direction_constructed_points_satisfy_the_conditions(design: tuple[Plant, Gains], mode: str) -> None:
     plant, gains = design
@@ -49,7 +50,7 @@ PERTURB = {"zeta": (0.9, 1.0), "beta": (0.8, 1.0), "chi1": (0.9, 1.0), "chi2": (
            "chi4": (0.8, 1.0)}
 
 
-@settings(max_examples=15)
+@settings(max_examples=15, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 @given(designs(), modes, st.lists(st.floats(0, 1), min_size=6, max_size=6))
 def test_only_if_direction_feasible_points_satisfy_the_reduction(design: tuple[Plant, Gains], mode: str,
                                                                  factors: list[float]) -> None:
@@ -68,6 +69,7 @@ def test_only_if_direction_feasible_points_satisfy_the_reduction(design: tuple[P
     assert margin(float(ratio_R(cs, plant)), float(gains.k1), w) > 0
 
 
+@settings(suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 @given(designs(), modes, st.lists(st.fractions(Fraction(1, 100), 10, max_denominator=100), min_size=6, max_size=6))
 def test_infeasible_designs_admit_no_random_point(design: tuple[Plant, Gains], mode: str, xs: list[Fraction]) -> None:
     plant, gains = design

@@ -8,7 +8,7 @@ import math
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from conftest import coefficient, field_values, positive
+from proofs_helpers import coefficient, field_values, positive
 
 lengths = st.floats(0.05, 30, allow_nan=False)
 

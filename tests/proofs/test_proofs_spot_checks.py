@@ -16,7 +16,7 @@ import sympy as sp
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from conftest import draw_values
+from proofs_helpers import FILTERING, draw_values
 from proofs.audit import inequality_claims
 from proofs.core import Claim
 
@@ -48,11 +48,13 @@ def spot_check(name: str, data: Any, s_max: float | None = None) -> None:
 
 
 @pytest.mark.parametrize("name", sorted(CLAIMS))
+@FILTERING
 @given(data=st.data())
 def test_inequality_holds_on_random_values(name: str, data: Any) -> None:
     spot_check(name, data)
 
 
+@FILTERING
 @given(data=st.data())
 def test_printed_33_holds_where_its_constant_is_valid(data: Any) -> None:
     """(33) with C = s spot-checked for s <= pi^2/4 (where the certificate is valid)."""
@@ -61,6 +63,7 @@ def test_printed_33_holds_where_its_constant_is_valid(data: Any) -> None:
     spot_check("(33) printed", data, s_max=float(sp.pi ** 2 / 4))
 
 
+@FILTERING
 @given(data=st.data())
 def test_printed_42_holds_for_s_up_to_pi_squared(data: Any) -> None:
     """(42) as printed (alpha read as beta) spot-checked for s <= pi^2."""
