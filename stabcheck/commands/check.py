@@ -107,10 +107,14 @@ def _header(design: Any, mode: str) -> str:
     lines = [f"plant  ({design.source}): {plant}", f"gains  ({design.source}): {gains}",
              f"mode: {mode} -- {cset.summary}"]
     lines += [f"  change: {c}" for c in cset.changes]
-    if mode == "paper" and float(design.plant.s) > math.pi ** 2 / 4:
-        lines.append(f"  WARNING: s = {_fmt(design.plant.s)} > pi^2/4: the printed integrated Lemma 2 "
-                     "(int p^2 <= s int p'^2) is false for this s, so the printed conditions do not "
-                     "imply the theorem; use --mode corrected")
+    s = float(design.plant.s)
+    if mode == "paper" and s > math.pi ** 2:
+        lines.append(f"  WARNING: s = {_fmt(s)} > pi^2: the printed (42) is false for this s, so the printed "
+                     "conditions do not imply the theorem; use --mode corrected")
+    elif mode == "paper" and s > math.pi ** 2 / 4:
+        lines.append(f"  note: s = {_fmt(s)} > pi^2/4: the printed step int p^2 <= s int p'^2 in (33), (42) is "
+                     "false for this s; the printed conditions stay sufficient (the audit re-proves (42) for "
+                     "s <= pi^2 and varpi for every s), see python -m proofs")
     return "\n".join(lines)
 
 
