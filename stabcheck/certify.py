@@ -21,7 +21,7 @@ from fractions import Fraction
 from typing import Any
 from collections.abc import Iterable
 
-from .conditions import CONDITION_NAMES, CONDITIONS, ConditionSet, condition_set
+from .conditions import CONDITION_NAMES, CONDITIONS, ConditionSet, condition_set, mode_warnings
 from .constants import LemmaConstants, sigma3_terms
 from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
 from .reduction import Reduction, decide, witness
@@ -267,6 +267,7 @@ class CheckResult:
             "mode": self.mode,
             "mode_summary": condition_set(self.mode).summary,
             "mode_changes": list(self.changes),
+            "warnings": mode_warnings(self.mode, self.design.plant),
             "objective": self.objective,
             "verdict": self.verdict,
             "min_slack": float(pc.min_slack),

@@ -273,6 +273,21 @@ def condition_set(mode: str) -> ConditionSet:
         raise ValueError(f"unknown mode {mode!r}; known modes: {', '.join(MODES)}") from None
 
 
+def mode_warnings(mode: str, plant: Plant) -> list[str]:
+    """What the audit says about the printed conditions at this string length (empty if nothing)."""
+    import math
+
+    s = float(plant.s)
+    if mode == "paper" and s > math.pi ** 2:
+        return [f"s = {s:g} > pi^2: the printed (42) is false for this s, so the printed conditions do not "
+                "imply the theorem; use --mode corrected"]
+    if mode == "paper" and s > math.pi ** 2 / 4:
+        return [f"s = {s:g} > pi^2/4: the printed step int p^2 <= s int p'^2 in (33), (42) is false for this s; "
+                "the printed conditions stay sufficient (the audit re-proves (42) for s <= pi^2 and varpi "
+                "for every s), see python -m proofs"]
+    return []
+
+
 def slacks(v: Values) -> dict[str, Any]:
     """Normalised slack of every condition, by name."""
     return {c.name: c.slack(v) for c in CONDITIONS}

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from fractions import Fraction
 from typing import Any
 
 from ..certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
-from ..conditions import CONDITIONS, condition_set
+from ..conditions import CONDITIONS, condition_set, mode_warnings
 from ..constants import LemmaConstants
 from ..params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
 from ..search import SolverError
@@ -107,14 +106,7 @@ def _header(design: Any, mode: str) -> str:
     lines = [f"plant  ({design.source}): {plant}", f"gains  ({design.source}): {gains}",
              f"mode: {mode} -- {cset.summary}"]
     lines += [f"  change: {c}" for c in cset.changes]
-    s = float(design.plant.s)
-    if mode == "paper" and s > math.pi ** 2:
-        lines.append(f"  WARNING: s = {_fmt(s)} > pi^2: the printed (42) is false for this s, so the printed "
-                     "conditions do not imply the theorem; use --mode corrected")
-    elif mode == "paper" and s > math.pi ** 2 / 4:
-        lines.append(f"  note: s = {_fmt(s)} > pi^2/4: the printed step int p^2 <= s int p'^2 in (33), (42) is "
-                     "false for this s; the printed conditions stay sufficient (the audit re-proves (42) for "
-                     "s <= pi^2 and varpi for every s), see python -m proofs")
+    lines += [f"  WARNING: {w}" for w in mode_warnings(mode, design.plant)]
     return "\n".join(lines)
 
 
