@@ -67,14 +67,18 @@ def boundary_figure(traj: Trajectory, title: str, B: float | None) -> Figure:
 
 def signal_figure(traj: Trajectory, name: str, ylabel: str, title: str, bound: float | None = None,
                   symlog: bool = False) -> Figure:
-    """One recorded signal against time (ub, u, x, N); ``symlog`` for values spanning many decades."""
+    """One recorded signal against time (ub, u, x, N); ``symlog`` plots sign(y) log10(1 + |y|) for
+    values spanning many decades."""
     fig, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(traj.t, traj.signals[name], lw=0.8)
+    values = traj.signals[name]
+    if symlog:
+        # signed logarithm: values spanning tens of decades stay readable
+        values = np.sign(values) * np.log10(1.0 + np.abs(values))
+        ylabel = f"sign · log10(1 + |{ylabel}|)"
+    ax.plot(traj.t, values, lw=0.8)
     if bound is not None:
         ax.axhline(bound, color="r", ls="--", lw=0.8)
         ax.axhline(-bound, color="r", ls="--", lw=0.8)
-    if symlog:
-        ax.set_yscale("symlog", linthresh=1.0)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(ylabel)
     ax.set_title(title + _stop_note(traj), fontsize=9)
@@ -106,7 +110,7 @@ def paper_figures(controlled: Trajectory | None, free: Trajectory | None, direct
         save(boundary_figure(controlled, "Fig. 5: boundary deflection under the control", B),
              "fig5_boundary_controlled.png")
         big = float(np.abs(controlled.signals["ub"]).max(initial=0.0)) > 1e3
-        save(signal_figure(controlled, "ub", "ub(t)", "Fig. 6: control command ub(t)" + (" (symlog)" if big else ""),
+        save(signal_figure(controlled, "ub", "ub(t)", "Fig. 6: control command ub(t)",
                            symlog=big), "fig6_command_ub.png")
         save(signal_figure(controlled, "u", "u(t) [N]", "Fig. 7: saturated control input u(t)", bound=uM),
              "fig7_input_u.png")
