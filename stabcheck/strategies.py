@@ -426,7 +426,7 @@ def register_profiles() -> None:
     from hypothesis import HealthCheck, settings
 
     for name, kwargs in PROFILES.items():
-        settings.register_profile(name, suppress_health_check=[HealthCheck.too_slow,
+        settings.register_profile(name, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example,
                                                                HealthCheck.data_too_large], **kwargs)
 
 
