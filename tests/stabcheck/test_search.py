@@ -224,3 +224,35 @@ def test_bound_objective_regression_k1_1_5():
     assert K > 59.36             # DE's best: 59.3645
     found = search_varpi(cs, P, g, "bound")
     assert found is not None and abs(found.varpi - 0.853) < 5e-3
+
+
+# Known bug, not fixed: the feasibility program bounds every lifted variable by 1e3
+# (FeasibilityProgram.box).  When the natural scale of g = zeta chi1 is larger -- small
+# R and small T, here R = 0.00998 (paper mode, s = 4, c = 0.02, m = 2, T = 0.5), so the
+# best zeta ~ 1/(R T) ~ 200 and g ~ 1/(2 R^2 T) ~ 1e4 -- the box cuts the optimum off:
+# t* = -0.051 although the design is feasible (the elimination says so, differential
+# evolution finds a min slack of +0.0053, and certify's verdict is right only through the
+# elimination's witness fallback).  Raising the box to 1e6 fixes this case but breaks
+# others (free directions of sub-problems drift to the box, the solver then fails or the
+# rounded witnesses fail), and even then Clarabel's 'optimal' t* = 0.0049 is 8% below
+# DE's: the lifted program needs its variables scaled by zbar, k1, T (not done here).
+BOX_CASE = ("paper", Plant(s=4, c="0.02", m=2, T="0.5", M=1, D="0.1"), G.replace(k1="0.015", k3=100))
+
+
+def test_box_case_verdict_is_still_right():
+    mode, plant, g = BOX_CASE
+    cs = condition_set(mode)
+    assert decide(cs, plant, g).feasible
+    result = certify(Design(plant, g), mode, with_iis=False, with_remedy=False)
+    assert result.feasible and result.point.ok
+    assert _de_min_slack(cs, plant, g, seed=0) > 0.005
+
+
+@pytest.mark.xfail(strict=True, reason="known bug: FeasibilityProgram.box = 1e3 cuts the optimum off "
+                                       "for badly scaled designs (see comment above)")
+def test_box_case_solver_sign():
+    mode, plant, g = BOX_CASE
+    cs = condition_set(mode)
+    t_star = feasibility_program().solve(cs, plant, g).min_slack
+    assert t_star > 0
+    assert _de_min_slack(cs, plant, g, seed=0) <= t_star + 1e-6
