@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import sys
 import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stabcheck.params import PRESETS, Design
 from stabcheck.strategies import draw_cases

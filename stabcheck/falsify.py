@@ -59,6 +59,7 @@ class SearchResult:
     validation: ValidationResult
     replay_command: str
     notes: tuple[str, ...] = field(default=())
+    targets: tuple[str, ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """``worst_case`` of the ``--json`` output."""
@@ -77,28 +78,41 @@ class SearchResult:
             "case": self.validation.case,
             "replay": self.replay_command,
             "history": [e.margin if math.isfinite(e.margin) else None for e in self.evaluations],
+            "targets": None if self.targets is None else list(self.targets),
             "notes": list(self.notes),
         }
 
 
-def case_margin(design: Design, choice: PointChoice, case: Case, settings: RunSettings
-                ) -> tuple[float, str, ValidationResult]:
+def case_margin(design: Design, choice: PointChoice, case: Case, settings: RunSettings,
+                targets: tuple[str, ...] | None = None) -> tuple[float, str, ValidationResult]:
     """The search objective of one case: (smallest relative margin, its check, the unrefined result)."""
     traj = simulate_case(design, case, settings)
     result = replace(validate_trajectory(traj, design, choice), case=case.to_dict())
-    margin, name = result.search_margin()
+    margin, name = result.search_margin(targets)
     return margin, name, result
 
 
 def falsify(design: Design, choice: PointChoice, settings: RunSettings, budget: int, *,
             optimiser: str = "dual-annealing", seed: int = 0, margin: float = DEFAULT_MARGIN,
             velocity_scale: float = DEFAULT_VELOCITY_SCALE, replay_prefix: str = "",
+            targets: tuple[str, ...] | None = None,
             progress: Callable[[int, int], None] | None = None) -> SearchResult:
     """Minimise the smallest relative margin over the case vector with ``budget`` simulations.
 
     ``replay_prefix`` is the command line that reproduces the design and settings; the
-    replay command appends ``--replay VECTOR`` to it.
+    replay command appends ``--replay VECTOR`` to it.  ``targets`` restricts the objective
+    to the named checks (e.g. ``("(54)",)``).
     """
+    if targets:
+        from .validate import EVENT_CHECKS, LYAPUNOV_CHECKS
+
+        unknown = [t for t in targets if t not in LYAPUNOV_CHECKS + EVENT_CHECKS]
+        if unknown:
+            raise ValueError(f"--target: unknown checks {', '.join(unknown)}; known: "
+                             f"{', '.join(EVENT_CHECKS + LYAPUNOV_CHECKS)}")
+        if not choice.valid and all(t in LYAPUNOV_CHECKS for t in targets):
+            raise ValueError("--target names only Lyapunov checks, but there are no valid constants: "
+                             f"{choice.reason}")
     if budget < 1:
         raise ValueError(f"--search needs a positive number of evaluations, got {budget}")
     if optimiser not in OPTIMISERS:
@@ -115,7 +129,7 @@ def falsify(design: Design, choice: PointChoice, settings: RunSettings, budget: 
             raise _Budget
         vec = tuple(float(a) for a in np.clip(np.asarray(x, dtype=np.float64), lo, hi))
         case = Case.from_vector(vec, margin=margin, velocity_scale=velocity_scale)
-        value, name, _ = case_margin(design, choice, case, settings)
+        value, name, _ = case_margin(design, choice, case, settings, targets)
         evaluations.append(Evaluation(vec, value, name))
         if progress is not None:
             progress(len(evaluations), budget)
@@ -157,4 +171,5 @@ def falsify(design: Design, choice: PointChoice, settings: RunSettings, budget: 
     case = Case.from_vector(worst.vector, margin=margin, velocity_scale=velocity_scale)
     validation = validate_case(design, choice, case, settings, refine=True)
     replay = f"{replay_prefix} --replay {format_vector(worst.vector)}".strip()
-    return SearchResult(optimiser, seed, budget, tuple(evaluations), worst, validation, replay, tuple(notes))
+    return SearchResult(optimiser, seed, budget, tuple(evaluations), worst, validation, replay, tuple(notes),
+                        targets)

@@ -431,11 +431,15 @@ class ValidationResult:
                 return c
         raise KeyError(name)
 
-    def search_margin(self) -> tuple[float, str]:
-        """The smallest relative margin over the checks the search minimises, and its check."""
+    def search_margin(self, targets: Sequence[str] | None = None) -> tuple[float, str]:
+        """The smallest relative margin over the checks the search minimises, and its check.
+
+        ``targets`` restricts the minimum to the named checks (default: every check that
+        applies except those in :data:`SEARCH_EXCLUDED`).
+        """
         cands = [(c.relative_margin, c.name) for c in self.checks
-                 if c.verdict != NOT_APPLICABLE and c.name not in SEARCH_EXCLUDED
-                 and not math.isnan(c.relative_margin)]
+                 if c.verdict != NOT_APPLICABLE and not math.isnan(c.relative_margin)
+                 and (c.name in targets if targets else c.name not in SEARCH_EXCLUDED)]
         return min(cands) if cands else (math.inf, "")
 
     def to_dict(self, include_series: bool = False) -> dict[str, Any]:

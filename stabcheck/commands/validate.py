@@ -67,6 +67,9 @@ def register(sub: Any, common_parser: Any) -> None:
     val.add_argument("--search", type=int, metavar="N", help="falsification: N simulations of a global search")
     val.add_argument("--optimiser", "--optimizer", dest="optimiser", default="dual-annealing",
                      choices=("dual-annealing", "cma", "random"), help="search method (default dual-annealing)")
+    val.add_argument("--target", action="append", metavar="CHECK",
+                     help="search: minimise only this check's relative margin, e.g. '(54)' (repeatable; "
+                          "default every check that applies except the saturation)")
     val.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
     val.add_argument("--examples", type=int, metavar="N", help="validate N hypothesis-drawn cases and summarise")
     val.add_argument("--profile", choices=("ci", "thorough"), default="ci",
@@ -192,6 +195,7 @@ def run(args: argparse.Namespace) -> int:
         progress = Progress("search", enabled=not args.quiet)
         found = falsify(design, choice, settings, args.search, optimiser=args.optimiser, seed=args.seed,
                         margin=args.margin, velocity_scale=args.velocity_scale, replay_prefix=prefix,
+                        targets=tuple(args.target) if args.target else None,
                         progress=progress)
         result = replace(found.validation, worst_case=found.to_dict(), replay=found.replay_command)
     elif args.examples is not None:
