@@ -168,3 +168,29 @@ def test_text_output_and_exit_codes(capsys):
     assert code == 0 and "FEASIBLE" in out
     code, out, err = run(capsys, "--gains", "paper", "--set", "s=3")
     assert "WARNING: s = 3 > pi^2/4" in out
+
+
+@pytest.mark.parametrize("assignments,subset", [
+    (["c=0"], ["(49)"]),                      # tau3 = -beta m - ... < 0
+    (["k2=0.5"], ["(50)"]),                   # tau4 = 0 is not > 0
+    (["D=0"], ["(45)", "(46)", "(47)", "lemma3"]),
+])
+def test_infeasible_edge_designs(capsys, assignments, subset):
+    argv = ["--gains", "paper", "--json"]
+    for a in assignments:
+        argv += ["--set", a]
+    code, out, err = run(capsys, *argv)
+    assert code == 1, err
+    data = json.loads(out)
+    _check_contract(data)
+    assert data["verdict"] == "infeasible" and data["infeasible_subset"] == subset
+
+
+def test_remedy_k2():
+    from stabcheck.certify import remedy
+    from stabcheck.conditions import condition_set
+    from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+    fix = remedy(condition_set("paper"), PAPER_PLANT, PAPER_GAINS.replace(k1="1.5", k2="0.5"), ("(50)",))
+    assert fix is not None and fix.gain == "k2"
+    lo = min(a for a, _ in fix.feasible_intervals)
+    assert abs(lo - 0.5) < 1e-5
