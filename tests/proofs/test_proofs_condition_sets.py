@@ -55,3 +55,32 @@ def test_every_omega_is_at_least_the_optimum(plant: Plant) -> None:
         assert float(cs.varpi_coefficient(plant)) >= best * (1 - 1e-12)
     assert float(CORRECTED.varpi_coefficient(plant)) >= float(PAPER.varpi_coefficient(plant))
     assert float(SHARPENED.varpi_coefficient(plant)) <= best * (1 + 1e-6) * math.pi / float(PI_LOWER)
+
+
+def test_checker_constants_match_the_audited_steps() -> None:
+    """stabcheck.constants' sigma1, sigma2, sigma3, sigma and (61) are (36), (53), (54), (61) as audited."""
+    import sympy as sp
+
+    from proofs import symbols as S
+    from proofs.steps.reduction import construct_point, reduced_feasible
+    from stabcheck import constants
+    from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+
+    cs = SHARPENED
+    feasible, best = reduced_feasible(cs, PAPER_PLANT, PAPER_GAINS)
+    assert feasible and best is not None
+    point = construct_point(cs, PAPER_PLANT, PAPER_GAINS, Fraction(best).limit_denominator(10 ** 6))
+    v = cs.values(PAPER_PLANT, PAPER_GAINS, point)
+    subs = {S.s: v.s, S.c: v.c, S.m: v.m, S.T: v.T, S.k1: v.k1, S.k2: v.k2, S.k3: v.k3, S.zeta: v.zeta,
+            S.beta: v.beta, S.chi1: v.chi1, S.chi2: v.chi2, S.chi3: v.chi3, S.chi4: v.chi4}
+    q = {k: Fraction(str(sp.nsimplify(e.subs({S.C: v.C, S.y: v.y}).subs(subs))))
+         for k, e in S.condition_quantities(S.C, S.y).items()}
+    varpi = v.omega * v.beta / v.zeta
+    rates = [2 * q["(47)"], 2 * q["(50)"] / v.M, 2 * v.k4 / v.M, 2 * q["(48)"] / (v.zeta * v.T),
+             2 * q["(49)"] / (v.zeta * v.m)]
+    assert constants.sigma1(v) == 1 - varpi
+    assert constants.sigma2(v) == 1 + varpi
+    assert constants.sigma3(v) == min(rates)
+    assert constants.sigma(v) == min(rates) / (1 + varpi)
+    H0, rho = Fraction(3, 10), Fraction(1, 100)
+    assert constants.bound61_squared(v, H0, rho) == 2 * v.s / (v.zeta * (1 - varpi) * v.T) * (H0 + rho / (min(rates) / (1 + varpi)))
