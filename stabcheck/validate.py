@@ -77,7 +77,7 @@ GROWTH_RATE_LIMIT = 0.1
 ROUNDOFF = 1e-12
 
 #: the checks that need the auxiliary point (Lyapunov constants)
-LYAPUNOV_CHECKS = ("(36) lower", "(36) upper", "(54)", "(55)", "(56)", "(60)", "(61)")
+LYAPUNOV_CHECKS = ("(36) lower", "(36) upper", "(54)", "(55)", "(56)", "(56) barrier", "(60)", "(61)")
 #: checks whose violation is an event (leaving the barrier's domain, running away), not a margin that
 #: converges with the step: refinement asks only whether the event happens again
 EVENT_CHECKS = ("constraint", "saturation", "ub bounded", "x bounded")
@@ -570,6 +570,18 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
                        "margin:(55)": m55 / np.maximum(scale55, 1e-300),
                        "margin:(56)": m56 / np.maximum(scale55, 1e-300)})
 
+        # (10), (36), (56): Ha1 <= Ha + Hb <= H/sigma1 <= rhs56/sigma1, so
+        # |p(s,t)| <= B sqrt(1 - exp(-2 rhs56/sigma1)): the constraint margin the theorem guarantees
+        with np.errstate(over="ignore"):
+            guaranteed = B * np.sqrt(-np.expm1(-2.0 * np.maximum(rhs56, 0.0) / s1))
+        m_bar = guaranteed - abs_tip
+        checks.append(_series_check("(56) barrier", "|p(s,t)| <= B sqrt(1 - exp(-2 [H(0) e^{-sigma t} + rho/sigma]"
+                                    "/sigma1))  [(10), (36), (56)]", t, m_bar, np.full_like(t, B),
+                                    needs_constants=True,
+                                    detail="the margin to B that (56) guarantees; B minus the guarantee is "
+                                           f"{B - float(guaranteed[-1]):.3g} m at the last stored instant"))
+        series["barrier_guarantee"] = guaranteed
+        series["margin:(56) barrier"] = m_bar / B
         R2 = np.asarray(bound61_squared(v, H0, rho_t), dtype=np.float64)
         R = np.sign(R2) * np.sqrt(np.abs(R2))
         z = np.asarray(traj.z)
@@ -708,6 +720,15 @@ def refine_result(result: ValidationResult, fine: ValidationResult, settings: Ru
     for c in result.checks:
         if c.verdict == VIOLATED:
             covered = result.choice.valid and c.name not in ("saturation",)
+            if c.name == "constraint" and covered and "barrier_guarantee" in result.series:
+                # a crossing of B contradicts a proved inequality only where (56) keeps |p(s,t)|
+                # below B by more than the crossing's overshoot
+                gap = float(result.design.gains.B) - float(result.series["barrier_guarantee"][-1])
+                if gap <= abs(c.margin):
+                    covered = False
+                    c = replace(c, detail=c.detail + f"; at the last stored instant (56) guarantees only "
+                                f"|p(s,t)| <= B - {gap:.3g}, less than the overshoot {abs(c.margin):.3g}: the "
+                                "crossing contradicts no resolvable proved margin")
             new_checks.append(classify_refinement(c, fine.check(c.name), covered=covered))
         else:
             new_checks.append(c)
