@@ -180,7 +180,9 @@ class FeasibilityProgram:
             "(51)": 1 + 0 * t,
         }
         constraints = [self.e == P["T"] * beta - 1]
-        constraints += [self.slack_exprs[n] >= t for n in self.subset if n != "lemma3"]
+        # (51)'s slack is the constant 1, i.e. the constraint t <= 1 added below; the duplicate
+        # made Clarabel fail on some subsets, so it is not stated twice.
+        constraints += [self.slack_exprs[n] >= t for n in self.subset if n not in ("lemma3", "(51)")]
         if "lemma3" in self.subset:
             constraints += [P["omega_zbar"] * beta >= t,
                             P["inv_zbar"] * zeta - P["omega_zbar"] * beta >= t]
