@@ -9,7 +9,7 @@ from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
-from hypothesis import example, given
+from hypothesis import event, example, given
 from hypothesis import strategies as st
 
 from stabcheck.certify import (check_point, feasible_point, irreducible_subset,
@@ -284,3 +284,37 @@ def test_remedy_on_the_paper_gains():
     assert abs(hi - 2) < 1e-5          # the boundary k1 = 2R = 2, bisected to 1e-6
     assert decide(cs, P, G.replace(k1=Fr(repr(hi)) * (1 - Fr(1, 10 ** 4)))).feasible
     assert not decide(cs, P, G.replace(k1=Fr(repr(hi)) * (1 + Fr(1, 10 ** 4)))).feasible
+
+
+@given(designs(), st.lists(st.fractions(min_value=Fr(1, 1000), max_value=Fr(999, 1000)), min_size=6, max_size=6))
+@example(("paper", P, G), [Fr(1, 2)] * 6)
+def test_best_G_bounds_every_point(design, u):
+    """Soundness of the certificate: at any point satisfying every condition but (47),
+    2 w tau1 <= max G (the elimination's supremum), so max G <= 0 rules (47) out."""
+    mode, plant, g = design
+    cs = condition_set(mode)
+    red = decide(cs, plant, g)
+    if red.best_G is None:  # decided before the w-analysis ((50) fails, or c = 0)
+        return
+    T, k1 = plant.T, g.k1
+    W = red.W if red.W is not None else 10 * k1
+    w = W * u[0]
+    b = red.R * w * u[1] if red.R is not None else 2 * u[1]
+    a = abs(b - 1)
+    x = u[2]                                   # x = k1 chi1 in (0, 1)
+    chi4 = w * (1 - x) / a * u[3] if a > 0 else u[3]
+    C, y = cs.poincare(plant), cs.young42
+    zeta, beta = w / T, b / T
+    lo3 = beta * plant.c * y / (plant.c * zeta - beta * plant.m) if plant.c * zeta > beta * plant.m else None
+    if lo3 is None:
+        return
+    hi3 = T / (plant.c * y * C)
+    chi3 = lo3 + (hi3 - lo3) * u[4]
+    aux = Auxiliary(zeta=zeta, beta=beta, chi1=x / k1, chi2=k1 * (1 + 10 * u[5]), chi3=chi3, chi4=chi4)
+    pc = check_point(cs, plant, g, aux)
+    others = [n for n in CONDITION_NAMES if n != "(47)"]
+    if not all(pc.holds[n] for n in others):
+        return
+    tau1 = pc.raw["(47)"]
+    event("point satisfies all but (47)")
+    assert 2 * w * tau1 <= red.best_G, (float(2 * w * tau1), float(red.best_G))
