@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import example, given
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from proofs_helpers import coefficient, field_values, positive
@@ -60,3 +60,38 @@ def test_sandwich_35_36(Ha: float, Hb: float, varpi: float, frac: float, _unused
 def test_51_disturbance_bound(D: float, frac: float) -> None:
     d = frac * D
     assert d * d <= D * D
+
+
+@settings(max_examples=10)
+@given(st.floats(0.1, 3), st.floats(0, 1), st.floats(0, 2), st.lists(st.floats(-2, 2), min_size=3, max_size=3),
+       st.floats(0, 1))
+def test_comparison_lemma_55_56(sigma: float, rho0: float, H0: float, amps: list[float], slack_amp: float) -> None:
+    """Any H with Hdot = -sigma H + X(t) + rho0 - slack(t), slack >= 0, satisfies (55) and (56) with rho(t)."""
+    import numpy as np
+    from scipy.integrate import cumulative_trapezoid, solve_ivp
+
+    def X(t: float) -> float:
+        return amps[0] * math.sin(t) + amps[1] * math.cos(3 * t) + amps[2] * math.sin(0.5 * t)
+
+    def slack(t: float) -> float:
+        return slack_amp * (1 + math.sin(2 * t)) ** 2
+
+    ts = np.linspace(0, 10, 4001)
+    sol = solve_ivp(lambda t, h: [-sigma * h[0] + X(t) + rho0 - slack(t)], (0, 10), [H0], t_eval=ts,
+                    rtol=1e-9, atol=1e-11)
+    H = sol.y[0]
+    Xs = np.array([X(t) for t in ts])
+    J = cumulative_trapezoid(Xs * np.exp(sigma * ts), ts, initial=0.0)    # int_0^t X e^{sigma tau}
+    rhs55 = H0 * np.exp(-sigma * ts) + np.exp(-sigma * ts) * J + rho0 / sigma * (1 - np.exp(-sigma * ts))
+    assert np.all(H <= rhs55 + 1e-4)
+    rho_t = rho0 + sigma * np.exp(-sigma * ts) * J                          # (56) with omega_x = 1
+    assert np.all(H <= H0 * np.exp(-sigma * ts) + rho_t / sigma + 1e-4)
+
+
+@settings(max_examples=10)
+@given(st.integers(1, 30))
+def test_nussbaum_24_closed_form(k: int) -> None:
+    from scipy.integrate import quad
+    n = math.pi / 2 + 2 * k * math.pi
+    mean = quad(lambda y: y * y * math.cos(y), 0, n, limit=2000)[0] / n
+    assert abs(mean - (n - 2 / n)) < 1e-6 * n
