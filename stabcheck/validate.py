@@ -12,8 +12,9 @@ What is computed
   controller's own v1, v2, v3 (7)-(9) as recorded by the simulator.
 * (54) on every stored interval [t_k, t_k+1], in the form averaged over the
   interval: H' as (H_k+1 - H_k)/h (the exact mean of H'), sigma H by the
-  trapezoid, and the Nussbaum term (1/omega_x)(eta N(x) - 1) x' by its exact
-  antiderivative in x (:func:`nussbaum_increments`), so that the fast jumps of x
+  trapezoid, and the Nussbaum term (1/omega_x)(eta N(x) - 1) x' through
+  M v3 (u' + kappa eta ub) - x'/omega_x (:func:`nussbaum_increments`): the change of x
+  and of the applied input u are taken exactly, so that the fast jumps of x and ub
   between stored instants do not turn into sampling errors.  At the interval's
   midpoint this is (54) to second order in h (h^2 H'''/24 from the difference,
   sigma h^2 H''/12 from the trapezoid); the estimate reported is
@@ -168,25 +169,49 @@ def nussbaum_antiderivative(x: Array) -> Array:
     return x * x * np.sin(x) + 2.0 * x * np.cos(x) - 2.0 * np.sin(x)
 
 
-def nussbaum_increments(traj: Any) -> tuple[Array, Array]:
+def nussbaum_increments(traj: Any, form: str = "u", *, M: float | None = None,
+                        kappa: float | None = None) -> tuple[Array, Array]:
     """int over each stored interval of (1/omega_x)(eta N(x) - 1) x' dt, and an error bound.
 
-    With dx = x' dt the integral is (1/omega_x) int (eta N(x) - 1) dx along the path of x:
-    N has the antiderivative F (:func:`nussbaum_antiderivative`), so the x-part is exact
-    whatever x does between the stored instants; only eta (21) is replaced by the mean of
-    its end values.  The error bound is (1/omega_x)(|eta_k+1 - eta_k| |dF| / 2 + round-off
-    of dF), exact when eta is constant and a bound whenever eta is monotone on the interval.
+    Two quadratures of the same integral, both exact in the part that jumps:
+
+    * ``form="u"`` (default): by (22), (18), (21) and (25), (1/omega_x) eta N x' =
+      M v3 eta eps = M v3 (u' + kappa eta ub), so the integral is
+      M int v3 du + M kappa int v3 eta ub dt - dx/omega_x.  dx/omega_x is exact, du is the
+      actual change of the applied input (|du| <= 2 uM), eta ub is bounded by uM/2 (59);
+      v3 is taken as the mean of its end values.  Error bound:
+      M (|dv3| |du| + kappa h |d(v3 eta ub)|)/2.
+    * ``form="x"``: (1/omega_x) int (eta N(x) - 1) dx with the antiderivative F of N
+      (:func:`nussbaum_antiderivative`) and eta as the mean of its end values; error bound
+      |d eta| |dF| / (2 omega_x) plus round-off.
+
+    ``M`` and ``kappa`` default to the values the trajectory records.  Poorly conditioned when eta jumps from 1 to 0
+      while x jumps (the command saturating within one interval).
     """
     s = traj.signals
     omega_x = float(traj.parameters["omega_x"])
     x = np.asarray(s["x"], dtype=np.float64)
     eta = np.asarray(s["eta"], dtype=np.float64)
-    F = nussbaum_antiderivative(x)
-    dF = np.diff(F)
-    eta_bar = 0.5 * (eta[1:] + eta[:-1])
-    increments = (eta_bar * dF - np.diff(x)) / omega_x
-    roundoff = 4 * np.finfo(np.float64).eps * (np.abs(F[1:]) + np.abs(F[:-1]) + np.abs(x[1:]) + np.abs(x[:-1]))
-    err = (0.5 * np.abs(np.diff(eta)) * np.abs(dF) + roundoff) / omega_x
+    eps = np.finfo(np.float64).eps
+    if form == "x":
+        F = nussbaum_antiderivative(x)
+        dF = np.diff(F)
+        eta_bar = 0.5 * (eta[1:] + eta[:-1])
+        increments = (eta_bar * dF - np.diff(x)) / omega_x
+        roundoff = 4 * eps * (np.abs(F[1:]) + np.abs(F[:-1]) + np.abs(x[1:]) + np.abs(x[:-1]))
+        return increments, (0.5 * np.abs(np.diff(eta)) * np.abs(dF) + roundoff) / omega_x
+    if form != "u":
+        raise ValueError(f"form must be 'u' or 'x', got {form!r}")
+    M = float(traj.parameters["plant"]["M"]["float"]) if M is None else float(M)
+    kappa = float(traj.parameters["gains"]["kappa"]["float"]) if kappa is None else float(kappa)
+    h = np.diff(np.asarray(traj.t, dtype=np.float64))
+    v3 = np.asarray(s["v3"], dtype=np.float64)
+    u = np.asarray(s["u"], dtype=np.float64)
+    q = v3 * eta * np.asarray(s["ub"], dtype=np.float64)
+    du = np.diff(u)
+    increments = M * (0.5 * (v3[1:] + v3[:-1]) * du + kappa * 0.5 * h * (q[1:] + q[:-1])) - np.diff(x) / omega_x
+    roundoff = 4 * eps * (np.abs(x[1:]) + np.abs(x[:-1])) / omega_x
+    err = M * 0.5 * (np.abs(np.diff(v3)) * np.abs(du) + kappa * h * np.abs(np.diff(q))) + roundoff
     return increments, err
 
 
@@ -522,7 +547,7 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
         series["margin:(36) lower"] = lo / np.maximum(np.abs(HaHb), 1e-300)
         series["margin:(36) upper"] = hi / np.maximum(np.abs(HaHb), 1e-300)
 
-        dG, dG_err = nussbaum_increments(traj)
+        dG, dG_err = nussbaum_increments(traj, M=float(plant.M), kappa=float(gains.kappa))
         h = np.diff(t)
         t_mid = 0.5 * (t[1:] + t[:-1])
         dH_mid = np.diff(H) / h
@@ -539,7 +564,8 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
         c54 = _series_check("(54)", "H' + sigma H - (1/omega_x)(eta N(x) - 1) x' - rho0 <= 0, averaged over "
                             "each stored interval", t_mid, m54, scale54, error=err54, needs_constants=True,
                             detail="on each interval [t_k, t_k+1]: H' as (H_k+1 - H_k)/h (exact average), "
-                                   "sigma H by the trapezoid, the Nussbaum term by its antiderivative in x; "
+                                   "sigma H by the trapezoid, the Nussbaum term as M v3 (u' + kappa eta ub) - "
+                                   "x'/omega_x with du and dx exact; "
                                    "second order at the midpoint; error_estimate at the worst interval")
         checks.append(c54)
         series["t_mid"] = t_mid
@@ -574,10 +600,11 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
         # |p(s,t)| <= B sqrt(1 - exp(-2 rhs56/sigma1)): the constraint margin the theorem guarantees
         with np.errstate(over="ignore"):
             guaranteed = B * np.sqrt(-np.expm1(-2.0 * np.maximum(rhs56, 0.0) / s1))
+            guaranteed_hi = B * np.sqrt(-np.expm1(-2.0 * np.maximum(rhs56 + J_err, 0.0) / s1))
         m_bar = guaranteed - abs_tip
         checks.append(_series_check("(56) barrier", "|p(s,t)| <= B sqrt(1 - exp(-2 [H(0) e^{-sigma t} + rho/sigma]"
                                     "/sigma1))  [(10), (36), (56)]", t, m_bar, np.full_like(t, B),
-                                    needs_constants=True,
+                                    error=guaranteed_hi - guaranteed, needs_constants=True,
                                     detail="the margin to B that (56) guarantees; B minus the guarantee is "
                                            f"{B - float(guaranteed[-1]):.3g} m at the last stored instant"))
         series["barrier_guarantee"] = guaranteed
@@ -589,8 +616,8 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
         m61 = R - max_abs_p
         scale61 = np.abs(R) + max_abs_p
         checks.append(_series_check("(61)", "|p(z,t)| <= sqrt(2s/(zeta sigma1 T) [H(0) + rho(t)/sigma])", t, m61,
-                                    scale61, error=np.sqrt(np.abs(2 * float(v.s) / (float(v.zeta) * s1 * float(v.T))
-                                                                 * J_err / sg)), needs_constants=True,
+                                    scale61, error=np.sqrt(2 * float(v.s) / (float(v.zeta) * s1 * float(v.T)) * J_err),
+                                    needs_constants=True,
                                     z_of_worst=lambda k: float(z[worst_node[k]]),
                                     detail="rho(t) from (56) along this trajectory (Nussbaum integral computed)"))
         series["bound61"] = R

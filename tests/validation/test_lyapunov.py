@@ -64,15 +64,22 @@ def test_Ha_part_is_exact(make_trajectory):
 
 
 def _decaying_case(make_trajectory, h: float, lam: float = 0.8, nussbaum: bool = True):
-    """a(t) = 0.05 e^{-lam t}: H = K a^2 exactly on the grid; x = 1 - cos t (x' = sin t), eta = 1."""
+    """a(t) = 0.05 e^{-lam t}: H = 1 + K a^2 on the grid; x = 1 - cos t (x' = sin t), eta = 1.
+
+    The controller signals obey the identity the validator uses, eta N x'/omega_x = M v3 (u' + kappa eta ub):
+    v3 = 1 (Ha = M/2 = 1), ub = 0 and u = F(x)/M with F the antiderivative of N.
+    """
     t = np.arange(0.0, 4.0 + h / 2, h)
     a = 0.05 * np.exp(-lam * t)
     z, p, pd = sine_mode_field(0.05, t, a, -lam * a)
     zero = np.zeros_like(t)
     x = 1.0 - np.cos(t) if nussbaum else zero
     xdot = np.sin(t) if nussbaum else zero
-    traj = make_trajectory(t, z, p, pd, {"v1": zero, "v2": zero, "v3": zero, "eta": zero + 1.0,
-                                         "x": x, "N": x * x * np.cos(x), "xdot": xdot}, s=1.0, dz=0.05)
+    F = x * x * np.sin(x) + 2 * x * np.cos(x) - 2 * np.sin(x)
+    v3 = zero + 1.0 if nussbaum else zero
+    traj = make_trajectory(t, z, p, pd, {"v1": zero, "v2": zero, "v3": v3, "eta": zero + 1.0, "ub": zero,
+                                         "u": F / float(PLANT.M), "x": x, "N": x * x * np.cos(x), "xdot": xdot},
+                           s=1.0, dz=0.05)
     return t, traj
 
 
@@ -81,21 +88,25 @@ def test_time_derivative_error_estimate_bounds_the_actual_error(make_trajectory)
         t, traj = _decaying_case(make_trajectory, h)
         H = lyapunov_functional(traj, PLANT, GAINS, AUX).H
         dH, err = time_derivative(t, H)
-        actual = np.abs(dH - (-1.6 * H))
+        actual = np.abs(dH - (-1.6 * (H - 1.0)))
         interior = slice(2, -2)
         assert np.all(actual[interior] <= 1.5 * err[interior] + 1e-15)
         assert np.all(actual[interior] >= 0.5 * err[interior] - 1e-15)
 
 
-def _exact_interval_margins(t, H0, lam, sg, r0, nussbaum=True):
-    """(54) averaged over each [t_k, t_k+1] with exact integrals (scipy quad for the Nussbaum term)."""
+def _exact_interval_margins(t, H0, lam, sg, r0, nussbaum=True, offset=0.0):
+    """(54) averaged over each [t_k, t_k+1] with exact integrals (scipy quad for the Nussbaum term).
+
+    H(t) = offset + (H0 - offset) e^{-2 lam t}.
+    """
     from scipy.integrate import quad
 
     out = []
+    K = H0 - offset
     for t0, t1 in zip(t[:-1], t[1:]):
         h = t1 - t0
-        H_a, H_b = H0 * math.exp(-2 * lam * t0), H0 * math.exp(-2 * lam * t1)
-        mean_H = (H_a - H_b) / (2 * lam * h)
+        H_a, H_b = K * math.exp(-2 * lam * t0), K * math.exp(-2 * lam * t1)
+        mean_H = offset + (H_a - H_b) / (2 * lam * h)
         if nussbaum:
             g = quad(lambda tau: ((1 - math.cos(tau)) ** 2 * math.cos(1 - math.cos(tau)) - 1) * math.sin(tau),
                      t0, t1, epsabs=1e-14, epsrel=1e-13)[0] / h
@@ -114,20 +125,20 @@ def test_54_margin_on_a_synthetic_case_with_known_derivative(make_trajectory):
     for h in (0.02, 0.01):
         t, traj = _decaying_case(make_trajectory, h)
         H = lyapunov_functional(traj, PLANT, GAINS, AUX).H
-        exact = _exact_interval_margins(t, float(H[0]), 0.8, sg, r0)
+        exact = _exact_interval_margins(t, float(H[0]), 0.8, sg, r0, offset=1.0)
         result = validate_trajectory(traj, design, choice)
         c54 = result.check("(54)")
         computed = result.series["margin:(54)"]
         assert c54.margin == pytest.approx(exact.min(), abs=3 * c54.error_estimate + 1e-13)
-        assert abs(c54.margin - exact.min()) <= sg * float(H[0]) * (1.6 * h) ** 2 / 12 * 1.01
+        assert abs(c54.margin - exact.min()) <= sg * float(H[0] - 1.0) * (1.6 * h) ** 2 / 12 * 1.01 + 1e-9
         assert c54.worst_time == pytest.approx(0.5 * (t[1:] + t[:-1])[np.argmin(exact)], abs=2 * h)
         assert c54.verdict == ("holds" if exact.min() >= 0 else "violated")
         assert computed.shape == exact.shape
         # the averaged form tends to the pointwise (54) margin at the midpoints
         tm = 0.5 * (t[1:] + t[:-1])
-        Hm = float(H[0]) * np.exp(-1.6 * tm)
+        Hm = (float(H[0]) - 1.0) * np.exp(-1.6 * tm)
         xm = 1 - np.cos(tm)
-        pointwise = -(-1.6 * Hm + sg * Hm - (xm * xm * np.cos(xm) - 1) * np.sin(tm) - r0)
+        pointwise = -(-1.6 * Hm + sg * (Hm + 1.0) - (xm * xm * np.cos(xm) - 1) * np.sin(tm) - r0)
         gaps.append(float(np.max(np.abs(exact - pointwise))))
     assert gaps[1] < gaps[0] / 3.5          # second order at the midpoints
 
@@ -157,3 +168,19 @@ def test_discounted_integral_exact_for_constant_integrand():
     actual = np.abs(J2 - exact)
     assert actual.max() < 2e-5                       # second order: h^2 = 1e-4
     assert np.all(actual[2::2] <= 1.5 * err2[2::2]) and np.all(actual[2::2] >= 0.5 * err2[2::2])
+
+
+def test_the_two_nussbaum_quadratures_agree_on_a_resolved_run():
+    """On a gentle run the u-form and the x-form of the Nussbaum integral agree within their bounds."""
+    from stabcheck.strategies import Case
+    from stabcheck.validate import RunSettings, nussbaum_increments, simulate_case
+
+    vector = [0.0] * 24
+    vector[5], vector[6] = 0.05, 1.0          # a small initial velocity (ramp), nothing else
+    case = Case.from_vector(vector)
+    traj = simulate_case(Design(PLANT, GAINS), case, RunSettings(t_end=2.0))
+    assert traj.stop_reason == "completed"
+    gu, eu = nussbaum_increments(traj, "u")
+    gx, ex = nussbaum_increments(traj, "x")
+    assert np.max(np.abs(np.cumsum(gu))) > 1e-6          # not trivially zero
+    assert np.all(np.abs(np.cumsum(gu - gx)) <= np.cumsum(eu + ex) * 1.01 + 1e-12)
