@@ -212,6 +212,12 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
     prev_stored = counters[2] == k_start - 1
     status = STATUS_OK
     parity = 0
+    # levels until the next stored one (k_start % store_every == 0 stores at once)
+    countdown = (store_every - k_start % store_every) % store_every
+    if free:
+        for j in range(6, N_SIGNALS):
+            rb0[j] = 0.0
+            rb1[j] = 0.0
     for k in range(k_start, k_stop):
         if not free and not abs(pc[n]) < B:
             status = STATUS_BARRIER
@@ -270,10 +276,7 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
         rec[5] = dk
         ubdot = 0.0
         xdot = 0.0
-        if free:
-            for j in range(6, N_SIGNALS):
-                rec[j] = 0.0
-        else:
+        if not free:
             rec[6] = ub
             rec[7] = x
             out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u, consts)
@@ -289,7 +292,8 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             status = STATUS_NONFINITE
             counters[1] = k
             break
-        if k % store_every == 0:
+        if countdown == 0:
+            countdown = store_every - 1
             r = counters[0]
             for i in range(n + 1):
                 p_out[r, i] = pc[i]
@@ -301,6 +305,7 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             counters[2] = k
             prev_stored = True
         else:
+            countdown -= 1
             prev_stored = False
         have_prev_rec = True
         # controller states: Adams-Bashforth 2 (Euler on the first step)
