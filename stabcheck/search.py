@@ -63,6 +63,9 @@ SOLVER = cp.CLARABEL
 SOLVER_OPTIONS: dict[str, Any] = {}
 
 
+#: Smallest bound on each lifted variable of the feasibility program.
+BOX = 1e3
+
 #: Smallest zeta, beta or Young weight proposed by the feasibility program (see
 #: FeasibilityProgram.solve).
 CHI_FLOOR = 1e-9
@@ -126,7 +129,15 @@ class _Coefficients:
         C, y, omega = float(cset.poincare(plant)), float(cset.young42), float(cset.varpi_coefficient(plant))
         zbar = 2 * g["k3"] / p["T"]
         scale49 = (p["c"] if p["c"] > 0 else p["m"]) * zbar
+        # natural sizes of the lifted variables where every slack is >= 0: zeta <= zbar (44),
+        # beta < zbar max(1/omega, c/m) (lemma3, (49)), g = zeta chi1 <= zeta/k1 (46),
+        # h = zeta chi2 <= 2/T + k1 zeta (47), q <= T zeta (46), j = beta chi3 < beta T/(c y C) (48)
+        beta_n = zbar * max(1 / omega, p["c"] / p["m"])
+        natural = {"zeta": zbar, "beta": beta_n, "g": zbar / g["k1"], "h": 2 / p["T"] + g["k1"] * zbar,
+                   "q": p["T"] * zbar, "j": beta_n * p["T"] / (p["c"] * y * C) if p["c"] > 0 else 1.0}
+        boxes = {f"box_{k}": max(BOX, 10 * v) for k, v in natural.items()}
         return cls({
+            **boxes,
             "T": p["T"], "k1": g["k1"], "k3": g["k3"], "k2": g["k2"], "k4": g["k4"], "M": p["M"],
             "c": p["c"], "m": p["m"], "cyC": p["c"] * y * C, "cy": p["c"] * y, "omega": omega,
             "zbar": zbar, "inv_zbar": 1 / zbar, "scale49": scale49,
@@ -155,7 +166,8 @@ class FeasibilityProgram:
     def __init__(self, subset: Iterable[str] | None = None) -> None:
         self.subset = tuple(CONDITION_NAMES if subset is None else subset)
         names = ["T", "k1", "T_2k3", "Tk1_2k3", "inv_2k3", "Tk1_2", "T_2", "Tk1sq_2", "inv_2k1",
-                 "cyC_Tzbar", "c_s49", "m_s49", "cy_s49", "omega_zbar", "inv_zbar"]
+                 "cyC_Tzbar", "c_s49", "m_s49", "cy_s49", "omega_zbar", "inv_zbar",
+                 "box_zeta", "box_beta", "box_g", "box_h", "box_q", "box_j"]
         self.par = {n: _pos(n) for n in names}
         self.tau4_norm = cp.Parameter(name="tau4_norm")
         P = self.par
@@ -186,11 +198,13 @@ class FeasibilityProgram:
         if "lemma3" in self.subset:
             constraints += [P["omega_zbar"] * beta >= t,
                             P["inv_zbar"] * zeta - P["omega_zbar"] * beta >= t]
-        # Keep the program bounded when a subset leaves directions free; the bounds
-        # are far outside anything a slack of order one needs and are reported if active.
-        self.box = 1e3
-        constraints += [t <= 1, zeta <= self.box, beta <= self.box, g <= self.box, h <= self.box,
-                        q <= self.box, j <= self.box, zeta >= 0, beta >= 0, g >= 0, h >= 0, j >= 0]
+        # Keep the program bounded when a subset leaves directions free.  Each bound is
+        # max(BOX, 10 x the variable's natural size) (see _Coefficients.of): a fixed 1e3 cut
+        # the optimum off when, e.g., j = beta chi3 ~ beta T/(c y C) exceeds 1e3.
+        self.box = BOX
+        constraints += [t <= 1, zeta <= P["box_zeta"], beta <= P["box_beta"], g <= P["box_g"],
+                        h <= P["box_h"], q <= P["box_q"], j <= P["box_j"],
+                        zeta >= 0, beta >= 0, g >= 0, h >= 0, j >= 0]
         self.problem = cp.Problem(cp.Maximize(t), constraints)
 
     def is_dpp(self) -> bool:
