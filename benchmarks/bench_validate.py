@@ -37,7 +37,7 @@ def main(count: int = 200) -> None:
         start = time.perf_counter()
         ens = validate_many(design, choice, cases, settings, batch=batch)
         results[batch] = time.perf_counter() - start
-    same = all([c.verdict for c in a.checks] == [c.verdict for c in b.checks] for a, b in zip(one, ens))
+    same = all([c.verdict for c in a.checks] == [c.verdict for c in b.checks] for a, b in zip(one, ens, strict=False))
     print(f"{count} cases of 20 s (dt = 1e-4, dz = 0.05, stored every 10 levels), sharpened mode, paper gains")
     print(f"one by one (simulate + validate):   {t_one:7.2f} s   ratio 1.00 (baseline)")
     for batch, t in results.items():

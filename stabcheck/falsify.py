@@ -19,7 +19,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 
@@ -74,7 +75,7 @@ class SearchResult:
             else worst_check.margin,
             "worst_time": None if worst_check is None else worst_check.worst_time,
             "vector": list(self.worst.vector),
-            "parameters": dict(zip(VECTOR_NAMES, self.worst.vector)),
+            "parameters": dict(zip(VECTOR_NAMES, self.worst.vector, strict=False)),
             "case": self.validation.case,
             "replay": self.replay_command,
             "history": [e.margin if math.isfinite(e.margin) else None for e in self.evaluations],
@@ -146,7 +147,7 @@ def falsify(design: Design, choice: PointChoice, settings: RunSettings, budget: 
             from scipy.optimize import dual_annealing
 
             x0 = lo + (hi - lo) * rng.random(lo.size)
-            dual_annealing(objective, bounds=list(zip(lo, hi)), maxfun=budget, seed=seed,
+            dual_annealing(objective, bounds=list(zip(lo, hi, strict=False)), maxfun=budget, seed=seed,
                            no_local_search=True, x0=x0)
         else:
             try:

@@ -28,7 +28,8 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 from fractions import Fraction
-from typing import Any, Callable, Sequence
+from typing import Any
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -145,7 +146,7 @@ class DisturbanceSpec:
         def d(t: Any) -> NDArray[np.float64]:
             t = np.asarray(t, dtype=np.float64)
             out = np.zeros_like(t)
-            for w, f, ph in zip(self.sine_weights, self.frequencies, self.phases):
+            for w, f, ph in zip(self.sine_weights, self.frequencies, self.phases, strict=False):
                 out = out + w * np.sin(f * t + ph)
             out = out + self.step_weight * (t >= self.step_time)
             if self.noise_weight != 0.0:
@@ -207,7 +208,7 @@ class Case:
     # --- the flat vector -------------------------------------------------------------
     @classmethod
     def from_vector(cls, vector: Sequence[float], *, margin: float = DEFAULT_MARGIN,
-                    velocity_scale: float = DEFAULT_VELOCITY_SCALE) -> "Case":
+                    velocity_scale: float = DEFAULT_VELOCITY_SCALE) -> Case:
         """The case of a parameter vector (entries clipped to :data:`VECTOR_BOUNDS`)."""
         v = [float(a) for a in vector]
         if len(v) != len(VECTOR_NAMES):
@@ -215,8 +216,8 @@ class Case:
                              f"got {len(v)}")
         if not all(math.isfinite(a) for a in v):
             raise ValueError("a case vector must be finite")
-        v = [min(max(a, lo), hi) for a, (lo, hi) in zip(v, VECTOR_BOUNDS)]
-        named = dict(zip(VECTOR_NAMES, v))
+        v = [min(max(a, lo), hi) for a, (lo, hi) in zip(v, VECTOR_BOUNDS, strict=False)]
+        named = dict(zip(VECTOR_NAMES, v, strict=False))
         k = SHAPE_MODES
         shape = Shape(named["p_amplitude"], named["p_ramp"], tuple(v[2:2 + k]))
         vel = Shape(named["v_amplitude"], named["v_ramp"], tuple(v[4 + k:4 + 2 * k]))
@@ -252,7 +253,7 @@ class Case:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "Case":
+    def from_dict(cls, data: dict[str, Any]) -> Case:
         try:
             return cls(shape=Shape(**data["shape"]), velocity=Shape(**data["velocity"]),
                        disturbance=DisturbanceSpec(**data["disturbance"]),
@@ -363,7 +364,7 @@ def case_strategy(*, margin: float = DEFAULT_MARGIN, velocity_scale: float = DEF
     from hypothesis import strategies as st
 
     parts = []
-    for name, (lo, hi) in zip(VECTOR_NAMES, VECTOR_BOUNDS):
+    for name, (lo, hi) in zip(VECTOR_NAMES, VECTOR_BOUNDS, strict=False):
         if name == "p_amplitude":
             hi = max_amplitude
         elif name == "v_amplitude":
@@ -403,8 +404,8 @@ def design_strategy(plant: Plant, gains: Gains, relative: float = 0.1,
     factors = st.tuples(*(_floats(1.0 - relative, 1.0 + relative) for _ in plant_names + gain_names))
 
     def build(f: tuple[float, ...]) -> tuple[Plant, Gains]:
-        pf = dict(zip(plant_names, f[:len(plant_names)]))
-        gf = dict(zip(gain_names, f[len(plant_names):]))
+        pf = dict(zip(plant_names, f[:len(plant_names)], strict=False))
+        gf = dict(zip(gain_names, f[len(plant_names):], strict=False))
         new_plant = plant.replace(**{n: _perturbed(getattr(plant, n), x) for n, x in pf.items()
                                      if getattr(plant, n) != 0})
         new_gains = gains.replace(**{n: _perturbed(getattr(gains, n), x) for n, x in gf.items()})

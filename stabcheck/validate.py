@@ -44,7 +44,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -531,7 +532,7 @@ def validate_trajectory(traj: Any, design: Design, choice: PointChoice) -> Valid
     checks.append(_growth_check("x bounded", t, s["x"], 1.0, finite, completed))
 
     bound_summary: dict[str, float] | None = None
-    if choice.valid:
+    if choice.aux is not None:
         v = choice.values(design)
         sg, s1, s2, r0 = float(sigma(v)), float(sigma1(v)), float(sigma2(v)), float(rho0(v))
         L = lyapunov_functional(traj, plant, gains, choice.aux)
@@ -671,7 +672,7 @@ class RunSettings:
     controller_uses_d: bool = False
     pddot_estimate: str = "model"
 
-    def refined(self) -> "RunSettings":
+    def refined(self) -> RunSettings:
         """dt and dz halved, store_every kept (so the stored spacing halves too)."""
         return replace(self, dt=self.dt / 2, dz=self.dz / 2)
 
@@ -814,7 +815,7 @@ def validate_many(design: Design, choice: PointChoice, cases: Sequence[Any], set
     results: list[ValidationResult] = []
     for start in range(0, len(cases), batch):
         chunk = list(cases[start:start + batch])
-        for case, traj in zip(chunk, simulate_cases(design, chunk, settings)):
+        for case, traj in zip(chunk, simulate_cases(design, chunk, settings), strict=False):
             results.append(replace(validate_trajectory(traj, design, choice), case=case.to_dict()))
         if progress is not None:
             progress(len(results), len(cases))

@@ -318,10 +318,10 @@ def _run_examples(args: argparse.Namespace, design: Design, choice: Any, setting
     results = validate_many(design, choice, cases, settings,
                             progress=progress)
     names = [c.name for c in results[0].checks]
-    summary = []
+    summary: list[dict[str, Any]] = []
     for name in names:
         checks = [r.check(name) for r in results]
-        applicable = [(c, r) for c, r in zip(checks, results) if c.verdict != NOT_APPLICABLE]
+        applicable = [(c, r) for c, r in zip(checks, results, strict=False) if c.verdict != NOT_APPLICABLE]
         if not applicable:
             summary.append({"name": name, "applicable": 0, "holds": 0, "violated": 0, "worst_margin": None,
                             "worst_relative_margin": None, "worst_example": None, "verdict": NOT_APPLICABLE})
@@ -339,10 +339,12 @@ def _run_examples(args: argparse.Namespace, design: Design, choice: Any, setting
     # refine the worst example of each violated check, once per example
     refined: dict[int, Any] = {}
     for entry in summary:
-        k = entry["worst_example"]
-        if entry["verdict"] == "violated" and k is not None and not args.no_refine:
+        k_worst = entry["worst_example"]
+        if entry["verdict"] == "violated" and k_worst is not None and not args.no_refine:
+            k = int(str(k_worst))
             if k not in refined:
-                refined[k] = validate_case(design, choice, Case.from_dict(results[k].case), settings, refine=True)
+                refined[k] = validate_case(design, choice, Case.from_dict(results[k].case or {}), settings,
+                                           refine=True)
             entry["worst_example_verdict"] = refined[k].check(entry["name"]).verdict
     prefix = _replay_prefix(args)
     payload = {"mode": args.mode, "point": None if choice.aux is None else choice.aux.to_dict(),

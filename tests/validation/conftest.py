@@ -7,7 +7,8 @@ variable HYPOTHESIS_PROFILE names another registered profile (``thorough``).
 from __future__ import annotations
 
 import os
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import pytest

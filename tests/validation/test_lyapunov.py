@@ -48,7 +48,7 @@ def test_H_matches_analytic_integrals_with_second_order_error(make_trajectory):
         L = lyapunov_functional(traj, PLANT, GAINS, AUX)
         errors.append(float(np.max(np.abs(L.H - exact_H(a, adot, v1, v2, v3)))))
     assert errors[-1] < 1e-6
-    rates = [math.log2(e0 / e1) for e0, e1 in zip(errors, errors[1:])]
+    rates = [math.log2(e0 / e1) for e0, e1 in zip(errors, errors[1:], strict=False)]
     assert all(abs(r - 2.0) < 0.1 for r in rates), rates
 
 
@@ -103,7 +103,7 @@ def _exact_interval_margins(t, H0, lam, sg, r0, nussbaum=True, offset=0.0):
 
     out = []
     K = H0 - offset
-    for t0, t1 in zip(t[:-1], t[1:]):
+    for t0, t1 in zip(t[:-1], t[1:], strict=False):
         h = t1 - t0
         H_a, H_b = K * math.exp(-2 * lam * t0), K * math.exp(-2 * lam * t1)
         mean_H = offset + (H_a - H_b) / (2 * lam * h)

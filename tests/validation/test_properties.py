@@ -20,7 +20,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
-from hypothesis import strategies as st
 
 from stabcheck.params import PRESETS, Design
 from stabcheck.strategies import Case, case_strategy, cases_strategy, design_strategy, paper_case
@@ -115,7 +114,7 @@ def test_ub_and_x_stay_bounded(case: Case) -> None:
 def test_checks_on_an_ensemble(cases: list[Case]) -> None:
     """The ensemble path gives the same verdicts as the one-by-one path."""
     results = validate_many(DESIGN, SHARPENED, cases, SETTINGS, batch=BATCH)
-    for case, r in zip(cases[:3], results[:3]):
+    for case, r in zip(cases[:3], results[:3], strict=False):
         single = validate_trajectory(simulate_case(DESIGN, case, SETTINGS), DESIGN, SHARPENED)
         assert [c.verdict for c in single.checks] == [c.verdict for c in r.checks]
         assert [c.margin for c in single.checks] == pytest.approx([c.margin for c in r.checks], nan_ok=True)
