@@ -225,7 +225,7 @@ class FeasibilityProgram:
         # zeta, beta -> 0+ is optimal for some subsets (e.g. (44) alone); see CHI_FLOOR below
         zeta, beta = max(zeta, CHI_FLOOR), max(beta, CHI_FLOOR)
         a = abs(beta * plant.as_floats()["T"] - 1)
-        chi4 = q / a if a > 1e-14 and q > 0 else 1.0
+        chi4 = max(q / a, CHI_FLOOR) if a > 1e-14 else 1.0
         # A Young weight whose supremum is at 0+ (chi2 -> 0 without (45), chi3 -> 0 without
         # (49)) comes back as 0 or ~1e-15, which no rational rounding keeps positive; such a
         # weight is lifted to CHI_FLOOR (the exact check decides whether the point holds).
