@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 from stabcheck.certify import certify, check_point, smallest_infeasible_subsets
 from stabcheck.conditions import CONDITION_NAMES, condition_set
 from stabcheck.constants import LemmaConstants
-from stabcheck.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design
+from stabcheck.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
 from stabcheck.reduction import decide
 from stabcheck.search import feasibility_program
 
@@ -32,6 +32,12 @@ from _sc_independent import designs, printed, printed_ok
 @example(("paper", PAPER_PLANT, PAPER_GAINS))
 @example(("sharpened", PAPER_PLANT, PAPER_GAINS))
 @example(("paper", PAPER_PLANT, PAPER_GAINS.replace(k1="1.999")))
+# bug (fixed in search.py, per-variable boxes): at this corner of the ranges, k1 at 0.999 of its
+# limit, j = beta chi3 ~ 2500 exceeded the old box 1e3 and t* was -2.5e-5 for a feasible design
+@example(("sharpened", Plant(s="0.2", c="0.05", m="0.02", T="0.5", M="0.2", D="0.1"),
+          PAPER_GAINS.replace(k1=Fr(98597347966882489327026186518559, 19759208802178676541947184488200),
+                              k2="0.501", k4="0.1",
+                              k3=Fr(118356556769061165868973371006759, 98597347966882489327026186518559))))
 def test_verdict_point_and_solver_sign(design):
     mode, plant, g = design
     cs = condition_set(mode)

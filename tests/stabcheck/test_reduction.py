@@ -124,6 +124,10 @@ def test_monotone_in_the_subset(design, subset, extra):
 # bug (fixed likewise): for (44) alone t* = 1 at zeta = 0, so chi1 = g/zeta was NaN
 @example(("paper", Plant(s=Fr(1, 5), c=Fr(1, 20), m=Fr(1, 50), T=Fr(1, 2), M=Fr(1, 5), D=Fr(1, 10)),
           PAPER_GAINS.replace(k1=Fr(1, 20), k2=Fr(3, 10), k3=Fr(1, 10), k4=Fr(1, 10))), ("(44)",))
+# bug (fixed in search.py, CHI_FLOOR for chi4): q -> 0 is optimal for (44), (46) alone, the
+# solver's chi4 = q/a = 1.6e-15 rounded to 0 at every denominator, so no point was returned
+@example(("paper", Plant(s=Fr(1, 5), c=Fr(1, 20), m=Fr(1, 50), T=Fr(1, 2), M=Fr(1, 5), D=Fr(1, 10)),
+          PAPER_GAINS.replace(k1=Fr(1, 20), k2=Fr(3, 10), k3=Fr(1, 10), k4=Fr(1, 10))), ("(44)", "(46)"))
 # bug (fixed in search.py): with (51) in the subset its constant slack repeated t <= 1 and
 # Clarabel failed ("Solver 'CLARABEL' failed") on this near-boundary design
 @example(("sharpened", Plant(s=Fr(852, 1000), c=Fr(660, 1000), m=Fr(20, 1000), T=Fr(3744, 1000), M=Fr(1, 5),

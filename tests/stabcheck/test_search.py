@@ -226,33 +226,40 @@ def test_bound_objective_regression_k1_1_5():
     assert found is not None and abs(found.varpi - 0.853) < 5e-3
 
 
-# Known bug, not fixed: the feasibility program bounds every lifted variable by 1e3
-# (FeasibilityProgram.box).  When the natural scale of g = zeta chi1 is larger -- small
-# R and small T, here R = 0.00998 (paper mode, s = 4, c = 0.02, m = 2, T = 0.5), so the
-# best zeta ~ 1/(R T) ~ 200 and g ~ 1/(2 R^2 T) ~ 1e4 -- the box cuts the optimum off:
-# t* = -0.051 although the design is feasible (the elimination says so, differential
-# evolution finds a min slack of +0.0053, and certify's verdict is right only through the
-# elimination's witness fallback).  Raising the box to 1e6 fixes this case but breaks
-# others (free directions of sub-problems drift to the box, the solver then fails or the
-# rounded witnesses fail), and even then Clarabel's 'optimal' t* = 0.0049 is 8% below
-# DE's: the lifted program needs its variables scaled by zbar, k1, T (not done here).
+# Bug (fixed in search.py: per-variable boxes max(1e3, 10 x natural size)): the feasibility
+# program bounded every lifted variable by 1e3.  When a natural scale is larger the box cut the
+# optimum off and t* had the wrong sign for feasible designs:
+# * BOX_CASE (paper mode, s = 4, c = 0.02, m = 2, T = 0.5, k1 = 0.015, k3 = 100): R = 0.00998,
+#   so zeta ~ 1/(R T) ~ 200 and g = zeta chi1 ~ 1e4; t* was -0.051 (DE: +0.0053);
+# * CORNER_CASE (sharpened, the corner s = 0.2, c = 0.05, m = 0.02, T = 0.5 of the sampled
+#   ranges, k1 at 0.999 of its limit 2R, found by hypothesis): j = beta chi3 ~ beta T/(c y C)
+#   ~ 2500; t* was -2.5e-5 (DE: +4.6e-5).
+# Remaining (not fixed): on BOX_CASE Clarabel's 'optimal' t* = 0.00506 is still 5% below DE's
+# 0.00533 -- the lifted program would need its variables scaled by zbar, k1, T.
 BOX_CASE = ("paper", Plant(s=4, c="0.02", m=2, T="0.5", M=1, D="0.1"), G.replace(k1="0.015", k3=100))
+CORNER_CASE = ("sharpened", Plant(s="0.2", c="0.05", m="0.02", T="0.5", M="0.2", D="0.1"),
+               G.replace(k1=Fr(98597347966882489327026186518559, 19759208802178676541947184488200),
+                         k2="0.501", k4="0.1",
+                         k3=Fr(118356556769061165868973371006759, 98597347966882489327026186518559)))
 
 
-def test_box_case_verdict_is_still_right():
-    mode, plant, g = BOX_CASE
+@pytest.mark.parametrize("case", [BOX_CASE, CORNER_CASE], ids=["box", "corner"])
+def test_badly_scaled_designs(case):
+    mode, plant, g = case
     cs = condition_set(mode)
     assert decide(cs, plant, g).feasible
+    t_star = feasibility_program().solve(cs, plant, g).min_slack
+    de = _de_min_slack(cs, plant, g, seed=0)
+    print(f"\n[badly scaled] {mode} t*={t_star:.6g} DE={de:.6g}")
+    assert t_star > 0 and de > 0
     result = certify(Design(plant, g), mode, with_iis=False, with_remedy=False)
     assert result.feasible and result.point.ok
-    assert _de_min_slack(cs, plant, g, seed=0) > 0.005
 
 
-@pytest.mark.xfail(strict=True, reason="known bug: FeasibilityProgram.box = 1e3 cuts the optimum off "
-                                       "for badly scaled designs (see comment above)")
-def test_box_case_solver_sign():
+@pytest.mark.xfail(strict=True, reason="known: Clarabel's optimum on the badly scaled BOX_CASE is 5% "
+                                       "below a point DE finds (see comment above)")
+def test_box_case_solver_value():
     mode, plant, g = BOX_CASE
     cs = condition_set(mode)
     t_star = feasibility_program().solve(cs, plant, g).min_slack
-    assert t_star > 0
     assert _de_min_slack(cs, plant, g, seed=0) <= t_star + 1e-6
