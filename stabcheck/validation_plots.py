@@ -75,8 +75,8 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(7, 4))
     for key, values in s.items():
         if key.startswith("margin:"):
-            n = min(len(values), len(t))
-            ax.plot(t[-n:], np.clip(values[-n:], -1.0, 1.0), label=key.split(":", 1)[1], lw=0.8)
+            times = s["t_mid"] if len(values) == len(s.get("t_mid", ())) and len(values) != len(t) else t
+            ax.plot(times, np.clip(values, -1.0, 1.0), label=key.split(":", 1)[1], lw=0.8)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("relative margin (clipped to [-1, 1])")
