@@ -6,6 +6,8 @@ import json
 from fractions import Fraction as Fr
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from stabcheck.cli import main
 from stabcheck.params import ParameterError, load_toml, resolve_design
@@ -194,3 +196,23 @@ def test_remedy_k2():
     assert fix is not None and fix.gain == "k2"
     lo = min(a for a, _ in fix.feasible_intervals)
     assert abs(lo - 0.5) < 1e-5
+
+
+@settings(max_examples=6, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(mode=st.sampled_from(["paper", "corrected", "sharpened"]),
+       k1=st.integers(50, 5000).map(lambda n: Fr(n, 1000)), s=st.integers(200, 4000).map(lambda n: Fr(n, 1000)))
+def test_cli_verdict_equals_the_elimination(capsys, mode, k1, s):
+    from stabcheck.conditions import condition_set
+    from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+    from stabcheck.reduction import decide
+    code, out, err = run(capsys, "--gains", "paper", "--mode", mode, "--set", f"k1={k1}", "--set", f"s={s}",
+                         "--json")
+    data = json.loads(out)
+    expected = decide(condition_set(mode), PAPER_PLANT.replace(s=s), PAPER_GAINS.replace(k1=k1)).feasible
+    assert (code, data["verdict"]) == ((0, "feasible") if expected else (1, "infeasible"))
+    assert data["point"]["zeta"]["exact"] and (data["infeasible_subset"] == []) == expected
+
+
+def test_objective_on_infeasible_design_exits_1(capsys):
+    code, out, err = run(capsys, "--gains", "paper", "--objective", "decay-rate", "--json")
+    assert code == 1 and json.loads(out)["verdict"] == "infeasible"
