@@ -32,7 +32,7 @@ from stabcheck.params import Gains, Plant
 from .control import ControllerConstants, saturation
 from .grid import Grid
 from .scheme import (DIFFERENCE, MODEL, N_SIGNALS, STATUS_BARRIER, STATUS_NONFINITE, STATUS_OK,
-                     advance, advance_many, check_stability, initial_previous_level,
+                     advance, advance_blocks, check_stability, initial_previous_level,
                      model_acceleration, scratch_size)
 from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
 
@@ -49,6 +49,10 @@ DEFAULT_STORE_EVERY = 10
 PADDOT_ESTIMATES = {"model": MODEL, "difference": DIFFERENCE}
 #: steps per compiled call; the progress callback is called between chunks
 CHUNK = 20000
+#: runs advanced side by side in one block of an ensemble (a block's levels fit in the L1 cache)
+ENSEMBLE_BLOCK = 32
+#: status of the padding slots of the last block (never advanced)
+STATUS_PADDING = 3
 
 Progress = Callable[[float], None]
 
@@ -421,27 +425,50 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
                        "initial_condition": _describe_initial(p0s[j], pdots[j]), "ensemble_index": j})
         params_list.append(params)
     n_rec = setup.n_steps // setup.store_every + 2
-    p_out = np.zeros((runs, n_rec, n + 1))
-    v_out = np.zeros((runs, n_rec, n + 1))
-    sig_out = np.zeros((runs, n_rec, N_SIGNALS))
-    step_out = np.zeros((runs, n_rec), dtype=np.int64)
-    counters = np.tile(np.array([0, -1, -1], dtype=np.int64), (runs, 1))
-    scratch = np.zeros((runs, scratch_size(n)))
-    status = np.zeros(runs, dtype=np.int64)
+    # blocks of ENSEMBLE_BLOCK runs side by side (the string update vectorises over them),
+    # threads over blocks; the last block is padded with runs that never start
+    per = min(ENSEMBLE_BLOCK, runs)
+    blocks = -(-runs // per)
+    slots = blocks * per
+    p_out = np.zeros((slots, n_rec, n + 1))
+    v_out = np.zeros((slots, n_rec, n + 1))
+    sig_out = np.zeros((slots, n_rec, N_SIGNALS))
+    step_out = np.zeros((slots, n_rec), dtype=np.int64)
+    counters = np.tile(np.array([0, -1, -1], dtype=np.int64), (slots, 1))
+    status = np.full(slots, STATUS_PADDING, dtype=np.int64)
+    status[:runs] = STATUS_OK
+    stop_value = np.full(slots, np.nan)
+    levels = np.zeros((blocks, 3, n + 1, per))
+    ctrl_b = np.zeros((slots, 6))
+    ctrl_b[:runs] = ctrl
+    d_b = np.zeros((slots, d_arr.shape[1]))
+    d_b[:runs] = d_arr
+    pp = np.zeros((slots, n + 1))
+    pc = np.zeros((slots, n + 1))
+    pp[:runs], pc[:runs] = p_prev, p_curr
+    levels[:, 0] = pp.reshape(blocks, per, n + 1).transpose(0, 2, 1)
+    levels[:, 1] = pc.reshape(blocks, per, n + 1).transpose(0, 2, 1)
+    velocities = np.zeros((blocks, 2, n + 1, per))
+    records = np.zeros((blocks, 2, per, N_SIGNALS))
+    rot = np.tile(np.array([0, 1, 2, 0], dtype=np.int64), (blocks, 1))
+
+    def blocked(arr: NDArray[Any]) -> NDArray[Any]:
+        return arr.reshape((blocks, per) + arr.shape[1:])
+
     total_levels = setup.n_steps + 1
     k = 0
     chunk = max(CHUNK, total_levels // 20)
     while k < total_levels:
         k_stop = min(total_levels, k + chunk)
-        advance_many(p_prev, p_curr, ctrl, status, k, k_stop, k_stop == total_levels, setup.plant_arr,
-                     setup.consts.as_array(), free, setup.pddot_mode, controller_uses_d, d_arr,
-                     setup.src_space, setup.src_time, setup.store_every, p_out, v_out, sig_out, step_out,
-                     counters, scratch)
+        advance_blocks(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
+                       k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
+                       controller_uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out),
+                       blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value))
         k = k_stop
         if progress is not None:
             progress(k / total_levels)
-        if np.all(status != STATUS_OK):
+        if np.all(status[:runs] != STATUS_OK):
             break
     return Ensemble(tuple(
         _trajectory(setup, params_list[j], p_out[j], v_out[j], sig_out[j], step_out[j], int(counters[j, 0]),
-                    int(status[j]), int(counters[j, 1]), float(p_curr[j, -1])) for j in range(runs)))
+                    int(status[j]), int(counters[j, 1]), float(stop_value[j])) for j in range(runs)))

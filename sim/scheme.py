@@ -46,9 +46,12 @@ allowed to know it (``uses_d``), then the one-sided slope of those accelerations
 p_t'(s,t): (p_t'(s,t^k) - p_t'(s,t^{k-1})) / dt (first order, no model needed; on the
 first step, where no previous value exists, the model estimate).
 
-Two implementations: :func:`advance` (numba, compiled once and cached on disk) and
-:func:`run_numpy_reference`, a straightforward per-step numpy loop used to
-cross-check the compiled kernel and as the benchmark baseline.
+Implementations: :func:`advance` (numba, compiled once and cached on disk), its
+ensemble form :func:`advance_block` (runs side by side so that the string update
+vectorises over them, the same operations per run, so bitwise the same results)
+with :func:`advance_blocks` (threads over blocks), and :func:`run_numpy_reference`,
+a straightforward per-step numpy loop used to cross-check the compiled kernel and
+as the benchmark baseline.
 """
 
 from __future__ import annotations
@@ -65,7 +68,7 @@ from .control import CONTROL_OUTPUTS, control_law, control_law_given_u
 from .grid import Grid
 
 __all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STATUS_NONFINITE",
-           "stability_limit", "StabilityError", "advance", "advance_many", "run_numpy_reference",
+           "stability_limit", "StabilityError", "advance", "advance_block", "advance_blocks", "run_numpy_reference",
            "semi_discrete_matrices"]
 
 #: Scalar signals recorded at every stored instant, in column order.
@@ -356,26 +359,218 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
     return status
 
 
-@njit(cache=True, parallel=True)
-def advance_many(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
-                 status: NDArray[np.int64], k_start: int, k_stop: int, final: bool,
-                 plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool,
-                 pddot_mode: int, uses_d: bool, d_arr: NDArray[np.float64],
-                 src_space: NDArray[np.float64], src_time: NDArray[np.float64], store_every: int,
-                 p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
-                 step_out: NDArray[np.int64], counters: NDArray[np.int64],
-                 scratch: NDArray[np.float64]) -> None:  # pragma: no cover - compiled
-    """:func:`advance` for many trajectories at once (first axis), in parallel threads.
+@njit(cache=True)
+def _store_record(p_src: NDArray[np.float64], v_src: NDArray[np.float64], rec_src: NDArray[np.float64], j: int,
+                  level: int, p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
+                  step_out: NDArray[np.int64], counters: NDArray[np.int64]) -> None:  # pragma: no cover
+    r = counters[j, 0]
+    for i in range(p_src.shape[0]):
+        p_out[j, r, i] = p_src[i, j]
+        v_out[j, r, i] = v_src[i, j]
+    for q in range(N_SIGNALS):
+        sig_out[j, r, q] = rec_src[j, q]
+    step_out[j, r] = level
+    counters[j, 0] = r + 1
+    counters[j, 2] = level
 
-    ``d_arr`` has one row per trajectory; trajectories whose ``status`` is not
-    STATUS_OK are left alone.
+
+@njit(cache=True)
+def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[np.float64], rot: NDArray[np.int64],
+                  ctrl: NDArray[np.float64], status: NDArray[np.int64], k_start: int, k_stop: int, final: bool,
+                  plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
+                  uses_d: bool, d_arr: NDArray[np.float64], store_every: int, p_out: NDArray[np.float64],
+                  v_out: NDArray[np.float64], sig_out: NDArray[np.float64], step_out: NDArray[np.int64],
+                  counters: NDArray[np.int64], stop_value: NDArray[np.float64]) -> None:  # pragma: no cover
+    """:func:`advance` for a block of K trajectories stored side by side (no distributed load).
+
+    The levels are ``W[rot[0]]`` = p^{k-1}, ``W[rot[1]]`` = p^k (each (n+1, K), trajectories on
+    the last axis so that the string update vectorises over them); ``V[rot[3]]`` and
+    ``REC[rot[3]]`` hold the previous level's velocity and record.  Every operation on one
+    trajectory is the one :func:`advance` performs, in the same order, so the results are
+    identical to single runs.  Trajectories whose ``status`` is not STATUS_OK are not advanced
+    (their columns are still computed, and ignored).
     """
-    for j in prange(p_curr.shape[0]):
-        if status[j] == STATUS_OK:
-            status[j] = advance(p_prev[j], p_curr[j], ctrl[j], k_start, k_stop, final, plant, consts,
-                                free, pddot_mode, uses_d, d_arr[j], src_space, src_time,
-                                store_every, p_out[j], v_out[j], sig_out[j], step_out[j],
-                                counters[j], scratch[j])
+    m = plant[0]
+    c = plant[1]
+    T = plant[2]
+    M = plant[3]
+    dz = plant[4]
+    dt = plant[5]
+    B = consts[6]
+    uM = consts[5]
+    n = W.shape[1] - 1
+    K = W.shape[2]
+    mass_tip = M + 0.5 * m * dz
+    damp_tip = 0.5 * c * dz
+    dt2 = dt * dt
+    inv_dz = 1.0 / dz
+    inv_dz2 = inv_dz * inv_dz
+    inv_2dz = 0.5 * inv_dz
+    inv_2dt = 0.5 / dt
+    inv_m = 1.0 / m
+    inv_mass_tip = 1.0 / mass_tip
+    inv_int = 1.0 / (m + 0.5 * c * dt)
+    a_side = dt2 * T * inv_dz2 * inv_int
+    a_mid = (2.0 * m - 2.0 * dt2 * T * inv_dz2) * inv_int
+    a_prev = (m - 0.5 * c * dt) * inv_int
+    inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
+    coef_tip = mass_tip - 0.5 * damp_tip * dt
+    ia = rot[0]
+    ib = rot[1]
+    ic = rot[2]
+    iv = rot[3]
+    u = np.zeros(K)
+    total = np.zeros(K)
+    have_prev = np.zeros(K, dtype=np.bool_)
+    prev_stored = np.zeros(K, dtype=np.bool_)
+    for j in range(K):
+        have_prev[j] = k_start > 0
+        prev_stored[j] = counters[j, 2] == k_start - 1
+    if free:
+        for q in range(2):
+            for j in range(K):
+                for g in range(6, N_SIGNALS):
+                    REC[q, j, g] = 0.0
+    countdown = (store_every - k_start % store_every) % store_every
+    for k in range(k_start, k_stop):
+        pm = W[ia]
+        pc = W[ib]
+        pn = W[ic]
+        vp = V[iv]
+        v = V[1 - iv]
+        recp = REC[iv]
+        rec = REC[1 - iv]
+        active = 0
+        for j in range(K):
+            if status[j] != STATUS_OK:
+                continue
+            if not free and not abs(pc[n, j]) < B:
+                status[j] = STATUS_BARRIER
+                counters[j, 1] = k
+                stop_value[j] = abs(pc[n, j])
+                if have_prev[j] and not prev_stored[j]:
+                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters)
+                continue
+            active += 1
+            u[j] = 0.0 if free else uM * math.tanh(ctrl[j, 0] / uM)
+        if active == 0:
+            break
+        for j in range(K):
+            pn[0, j] = 0.0
+            total[j] = 0.0
+        for i in range(1, n):
+            for j in range(K):
+                pn[i, j] = a_side * (pc[i + 1, j] + pc[i - 1, j]) + a_mid * pc[i, j] - a_prev * pm[i, j]
+        for i in range(1, n):
+            for j in range(K):
+                total[j] += pn[i, j]
+        for j in range(K):
+            force = u[j] + d_arr[j, k] - T * (pc[n, j] - pc[n - 1, j]) * inv_dz
+            pn[n, j] = (dt2 * force + 2.0 * mass_tip * pc[n, j] - coef_tip * pm[n, j]) * inv_tip
+            total[j] += pn[n, j]
+        for i in range(n + 1):
+            for j in range(K):
+                v[i, j] = (pn[i, j] - pm[i, j]) * inv_2dt
+        store_now = countdown == 0
+        for j in range(K):
+            if status[j] != STATUS_OK:
+                continue
+            dk = d_arr[j, k]
+            y1 = pc[n, j]
+            y2 = v[n, j]
+            w = (3.0 * pc[n, j] - 4.0 * pc[n - 1, j] + pc[n - 2, j]) * inv_2dz
+            wd = (3.0 * v[n, j] - 4.0 * v[n - 1, j] + v[n - 2, j]) * inv_2dz
+            i = n - 2
+            acc0 = T * (pc[i + 1, j] - 2.0 * pc[i, j] + pc[i - 1, j]) * inv_dz2 - c * v[i, j]
+            i = n - 1
+            acc1 = T * (pc[i + 1, j] - 2.0 * pc[i, j] + pc[i - 1, j]) * inv_dz2 - c * v[i, j]
+            acc0 *= inv_m
+            acc1 *= inv_m
+            f_tip = u[j] - T * (pc[n, j] - pc[n - 1, j]) * inv_dz - damp_tip * v[n, j]
+            if uses_d:
+                f_tip += dk
+            acc2 = f_tip * inv_mass_tip
+            wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) * inv_2dz
+            if pddot_mode == DIFFERENCE and ctrl[j, 5] > 0.5:
+                wdd = (wd - ctrl[j, 4]) / dt
+            else:
+                wdd = wdd_model
+            rec[j, 0] = y1
+            rec[j, 1] = y2
+            rec[j, 2] = w
+            rec[j, 3] = wd
+            rec[j, 4] = wdd
+            rec[j, 5] = dk
+            ubdot = 0.0
+            xdot = 0.0
+            ub = ctrl[j, 0]
+            x = ctrl[j, 1]
+            if not free:
+                rec[j, 6] = ub
+                rec[j, 7] = x
+                out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u[j], consts)
+                for g in range(len(out)):
+                    rec[j, 8 + g] = out[g]
+                ubdot = out[14]
+                xdot = out[15]
+            finite = math.isfinite(total[j])
+            for g in range(N_SIGNALS):
+                if not math.isfinite(rec[j, g]):
+                    finite = False
+            if not finite:
+                status[j] = STATUS_NONFINITE
+                counters[j, 1] = k
+                if have_prev[j] and not prev_stored[j]:
+                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters)
+                continue
+            if store_now:
+                _store_record(pc, v, rec, j, k, p_out, v_out, sig_out, step_out, counters)
+                prev_stored[j] = True
+            else:
+                prev_stored[j] = False
+            have_prev[j] = True
+            if not free:
+                if ctrl[j, 5] > 0.5:
+                    ctrl[j, 0] = ub + dt * (1.5 * ubdot - 0.5 * ctrl[j, 2])
+                    ctrl[j, 1] = x + dt * (1.5 * xdot - 0.5 * ctrl[j, 3])
+                else:
+                    ctrl[j, 0] = ub + dt * ubdot
+                    ctrl[j, 1] = x + dt * xdot
+                ctrl[j, 2] = ubdot
+                ctrl[j, 3] = xdot
+                ctrl[j, 4] = wd
+                ctrl[j, 5] = 1.0
+        if store_now:
+            countdown = store_every - 1
+        else:
+            countdown -= 1
+        tmp = ia
+        ia = ib
+        ib = ic
+        ic = tmp
+        iv = 1 - iv
+    if final:
+        for j in range(K):
+            if status[j] == STATUS_OK and have_prev[j] and not prev_stored[j]:
+                _store_record(W[ia], V[iv], REC[iv], j, k_stop - 1, p_out, v_out, sig_out, step_out, counters)
+    rot[0] = ia
+    rot[1] = ib
+    rot[2] = ic
+    rot[3] = iv
+
+
+@njit(cache=True, parallel=True)
+def advance_blocks(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[np.float64], rot: NDArray[np.int64],
+                   ctrl: NDArray[np.float64], status: NDArray[np.int64], k_start: int, k_stop: int, final: bool,
+                   plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
+                   uses_d: bool, d_arr: NDArray[np.float64], store_every: int, p_out: NDArray[np.float64],
+                   v_out: NDArray[np.float64], sig_out: NDArray[np.float64], step_out: NDArray[np.int64],
+                   counters: NDArray[np.int64], stop_value: NDArray[np.float64]) -> None:  # pragma: no cover
+    """:func:`advance_block` over the blocks (first axis of every argument but the shared ones), in threads."""
+    for b in prange(W.shape[0]):
+        advance_block(W[b], V[b], REC[b], rot[b], ctrl[b], status[b], k_start, k_stop, final, plant, consts, free,
+                      pddot_mode, uses_d, d_arr[b], store_every, p_out[b], v_out[b], sig_out[b], step_out[b],
+                      counters[b], stop_value[b])
 
 
 def scratch_size(n: int) -> int:

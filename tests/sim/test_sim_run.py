@@ -260,3 +260,21 @@ def test_free_string_energy_decays_without_disturbance(scale: float, freq: float
                       disturbance=sim.Disturbance.none(), t_end=0.5, dt=1e-3, store_every=1)
     _, energy = discrete_energy(tr, PAPER_PLANT)
     assert np.all(np.diff(energy) <= 1e-15 * max(1e-300, energy[0]) + 1e-300)
+
+
+def test_blocked_ensemble_is_bitwise_equal_to_single_runs_of_the_chaotic_loop() -> None:
+    """37 runs = two blocks of 32 with padding; the paper's loop is chaotic, so any difference in the
+    order of operations would show."""
+    z = sim.Grid(1.0, 0.05).z
+    rng = np.random.default_rng(3)
+    p0s = rng.uniform(-0.11, 0.11, 37)[:, None] * z[None, :] ** rng.uniform(1, 3, 37)[:, None]
+    ens = sim.simulate_ensemble(PAPER_PLANT, PAPER_GAINS, p0s=p0s, t_end=3.0, store_every=50)
+    assert {tr.stop_reason for tr in ens.trajectories} == {"completed", "left_barrier_domain"}
+    for j in (0, 5, 31, 32, 36):
+        single = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=p0s[j], t_end=3.0, store_every=50)
+        assert np.array_equal(ens[j].p, single.p) and np.array_equal(ens[j].t, single.t)
+        for name, values in single.signals.items():
+            assert np.array_equal(ens[j].signals[name], values), name
+        assert (ens[j].stop_reason, ens[j].stop_time) == (single.stop_reason, single.stop_time)
+        assert ens[j].stop_value == single.stop_value or (math.isnan(ens[j].stop_value)
+                                                          and math.isnan(single.stop_value))
