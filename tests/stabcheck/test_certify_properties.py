@@ -66,7 +66,7 @@ def test_verdict_point_and_solver_sign(design):
         assert result.constants is None
 
 
-@settings(max_examples=10)
+@settings(max_examples=max(10, settings.default.max_examples // 3))  # the slow ones: a third
 @given(designs(near_boundary=True))
 @example(("paper", PAPER_PLANT, PAPER_GAINS))
 # bug (fixed in search.py, CHI_FLOOR): the witness "without (45)" was missing for this design
@@ -106,7 +106,7 @@ def _objective(cs, plant, g, aux, objective):
     return c.sigma if objective == "decay-rate" else -c.ultimate_coefficient  # larger is better
 
 
-@settings(max_examples=8)
+@settings(max_examples=max(8, settings.default.max_examples // 5))
 @given(designs(near_boundary=False), st.sampled_from(["decay-rate", "bound"]), st.integers(0, 2 ** 32 - 1))
 @example(("sharpened", PAPER_PLANT, PAPER_GAINS), "decay-rate", 0)
 @example(("sharpened", PAPER_PLANT, PAPER_GAINS), "bound", 0)

@@ -198,7 +198,8 @@ def test_remedy_k2():
     assert abs(lo - 0.5) < 1e-5
 
 
-@settings(max_examples=6, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=max(6, settings.default.max_examples // 10),
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(mode=st.sampled_from(["paper", "corrected", "sharpened"]),
        k1=st.integers(50, 5000).map(lambda n: Fr(n, 1000)), s=st.integers(200, 4000).map(lambda n: Fr(n, 1000)))
 def test_cli_verdict_equals_the_elimination(capsys, mode, k1, s):
