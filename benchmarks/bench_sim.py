@@ -75,10 +75,10 @@ def main() -> int:
     sim.simulate_ensemble(PAPER_PLANT, PAPER_GAINS, p0s=[lambda z: 0.01 * z] * 2, t_end=0.01)
     print(f"first call (load or compile the cached kernels): {time.perf_counter() - w0:.2f} s")
 
-    base = numpy_baseline(args.baseline_steps)
+    base = min(numpy_baseline(args.baseline_steps) for _ in range(3))
     base_full = base * STEPS / args.baseline_steps
-    print(f"numpy per-step loop: {base:.3f} s for {args.baseline_steps} steps, scaled linearly to {STEPS} steps: "
-          f"{base_full:.1f} s (measured on {args.baseline_steps} steps, not run for all {STEPS})")
+    print(f"numpy per-step loop: {base:.3f} s for {args.baseline_steps} steps (best of 3), scaled linearly to "
+          f"{STEPS} steps: {base_full:.1f} s (measured on {args.baseline_steps} steps, not run for all {STEPS})")
 
     wall, cpu, traj = best_of(args.repeat, lambda: sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=lambda z: 0.001 * z,
                                                                **TAME))
