@@ -171,7 +171,7 @@ def nussbaum_antiderivative(x: Array) -> Array:
 
 
 def nussbaum_increments(traj: Any, form: str = "u", *, M: float | None = None,
-                        kappa: float | None = None) -> tuple[Array, Array]:
+                        kappa: float | None = None, resolution: bool = True) -> tuple[Array, Array]:
     """int over each stored interval of (1/omega_x)(eta N(x) - 1) x' dt, and an error bound.
 
     Two quadratures of the same integral, both exact in the part that jumps:
@@ -181,7 +181,12 @@ def nussbaum_increments(traj: Any, form: str = "u", *, M: float | None = None,
       M int v3 du + M kappa int v3 eta ub dt - dx/omega_x.  dx/omega_x is exact, du is the
       actual change of the applied input (|du| <= 2 uM), eta ub is bounded by uM/2 (59);
       v3 is taken as the mean of its end values.  Error bound:
-      M (|dv3| |du| + kappa h |d(v3 eta ub)|)/2.
+      M (|dv3| |du| + kappa h |d(v3 eta ub)|)/2, plus (with ``resolution``) the controller's
+      resolution |dx - h (x'_k + x'_k+1)/2| / omega_x: how far the simulated increment of x
+      departs from the rate (25) at the interval's ends.  It is large where the controller
+      state moves faster than the time step resolves (the explicit Adams-Bashforth update of
+      x can then even step against the sign of x'), and there the continuous-time (54) cannot
+      be evaluated on the discrete trajectory to better than that.
     * ``form="x"``: (1/omega_x) int (eta N(x) - 1) dx with the antiderivative F of N
       (:func:`nussbaum_antiderivative`) and eta as the mean of its end values; error bound
       |d eta| |dF| / (2 omega_x) plus round-off.
@@ -213,6 +218,9 @@ def nussbaum_increments(traj: Any, form: str = "u", *, M: float | None = None,
     increments = M * (0.5 * (v3[1:] + v3[:-1]) * du + kappa * 0.5 * h * (q[1:] + q[:-1])) - np.diff(x) / omega_x
     roundoff = 4 * eps * (np.abs(x[1:]) + np.abs(x[:-1])) / omega_x
     err = M * 0.5 * (np.abs(np.diff(v3)) * np.abs(du) + kappa * h * np.abs(np.diff(q))) + roundoff
+    if resolution:
+        xdot = np.asarray(s["xdot"], dtype=np.float64)
+        err = err + np.abs(np.diff(x) - 0.5 * h * (xdot[1:] + xdot[:-1])) / omega_x
     return increments, err
 
 

@@ -48,9 +48,10 @@ def test_strategies_keep_their_guarantees(case: Case) -> None:
 
 
 #: found by hypothesis (shrunk): zero deflection, an initial velocity of two modes, constant d = D.
-#: (54) is violated by -1454 at t = 0.0225 s on the base grid (dt = 1e-4, dz = 0.05), far beyond its
-#: error estimate 0.01, while the input saturates and x, ub jump; with dt and dz halved the violation
-#: does not survive (numerical artefact of the unresolved transient).
+#: (54) is violated by -1454 at t = 0.0225 s on the base grid (dt = 1e-4, dz = 0.05), far beyond the
+#: Nussbaum quadrature's bound (0.01) but within the controller's resolution (1.8e3): the input chatters
+#: between -uM and uM from one step to the next and the Adams-Bashforth update of x steps against the
+#: sign of x'.  With dt and dz halved the violation does not survive (numerical artefact).
 SHRUNK_54 = Case.from_vector((0.0, 0.0, 0.0, 0.0, 0.0, 0.390625, 0.65625, 0.015625, 0.7109375, 0.0, 1.0, 0.0,
                               1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0))
 PROVED = ("(54)", "(55)", "(56)", "(61)", "(60)", "(36) lower", "(36) upper")
@@ -138,9 +139,16 @@ def test_perturbed_designs(design: tuple, case: Case) -> None:
 
 
 def test_the_shrunk_54_violation_is_a_numerical_artefact() -> None:
-    """The case hypothesis shrank: violated on the base grid beyond its error estimate, not after refinement."""
+    """The case hypothesis shrank: violated on the base grid, within the controller's resolution, not after refinement."""
     r = validate_case(DESIGN, SHARPENED, SHRUNK_54, RunSettings(t_end=0.1), refine=True, convergence=False)
     c = r.check("(54)")
-    assert c.margin < -1000 and -c.margin > 100 * c.error_estimate
+    assert c.margin < -1000 and -c.margin <= c.error_estimate
     assert c.worst_time == pytest.approx(0.0225, abs=1e-3)
     assert c.verdict == "numerical artefact" and c.refined_margin is not None and c.refined_margin > 0
+    # without the controller-resolution term the violation is far beyond the quadrature's own bound
+    from stabcheck.validate import nussbaum_increments
+
+    traj = simulate_case(DESIGN, SHRUNK_54, RunSettings(t_end=0.1))
+    _, bare = nussbaum_increments(traj, resolution=False)
+    k = int(np.argmin(np.abs(0.5 * (traj.t[1:] + traj.t[:-1]) - c.worst_time)))
+    assert bare[k] / 1e-3 < 0.1 * -c.margin
