@@ -81,6 +81,8 @@ class PerturbationStatistics:
 
     For a chaotic closed loop single trajectories do not converge, but these
     statistics can: they are what a refinement study of such a loop should compare.
+    ``late_boundary_deflection_median`` is the median, over the runs that reached t_end,
+    of max |p(s,t)| over the last quarter of the horizon (None when none did).
     """
 
     dt: float
@@ -94,7 +96,9 @@ class PerturbationStatistics:
     stop_time_median: float
     stop_time_max: float
     saturated_fraction_min: float
+    saturated_fraction_median: float
     max_abs_ub_median: float
+    late_boundary_deflection_median: float | None
     verdict_counts: dict[str, int]
 
     def to_dict(self) -> dict[str, Any]:
@@ -293,6 +297,8 @@ def _perturbed(plant: Plant, gains: Gains, dt: float, dz: float, t_end: float, s
                             store_every=int(round(sample_interval / dt)), **kwargs)
     mons = ens.monitors()
     stops = np.array([m.stop_time for m in mons])
+    late = [float(np.abs(tr.p_s[tr.t >= 0.75 * t_end]).max()) for tr in ens.trajectories
+            if tr.completed and np.any(tr.t >= 0.75 * t_end)]
     counts: dict[str, int] = {}
     for m in mons:
         counts[m.verdict_code] = counts.get(m.verdict_code, 0) + 1
@@ -303,4 +309,6 @@ def _perturbed(plant: Plant, gains: Gains, dt: float, dz: float, t_end: float, s
         ok_fraction=float(np.mean([m.verdict_code == "ok" for m in mons])),
         stop_time_min=float(stops.min()), stop_time_median=float(np.median(stops)), stop_time_max=float(stops.max()),
         saturated_fraction_min=float(min(m.saturated_fraction for m in mons)),
-        max_abs_ub_median=float(np.median([m.max_abs_ub for m in mons])), verdict_counts=counts)
+        saturated_fraction_median=float(np.median([m.saturated_fraction for m in mons])),
+        max_abs_ub_median=float(np.median([m.max_abs_ub for m in mons])),
+        late_boundary_deflection_median=float(np.median(late)) if late else None, verdict_counts=counts)
