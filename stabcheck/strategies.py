@@ -423,7 +423,10 @@ PROFILES: dict[str, dict[str, Any]] = {
 
 
 def register_profiles() -> None:
-    """Register the hypothesis profiles ``ci`` and ``thorough`` (idempotent)."""
+    """Register the hypothesis profiles ``ci`` and ``thorough`` of :data:`PROFILES` (idempotent).
+
+    For scripts and notebooks; a test suite with its own profiles of these names need not call it.
+    """
     from hypothesis import HealthCheck, settings
 
     for name, kwargs in PROFILES.items():
@@ -443,11 +446,14 @@ def draw_cases(count: int, profile: str = "ci", **kwargs: Any) -> list[Case]:
         raise ValueError(f"--examples needs a positive count, got {count}")
     if profile not in PROFILES:
         raise ValueError(f"unknown hypothesis profile {profile!r}; known: {', '.join(PROFILES)}")
-    register_profiles()
-    drawn: list[Case] = []
-    base = settings.get_profile(profile)
+    from hypothesis import HealthCheck
 
-    @settings(base, max_examples=count, database=None)
+    drawn: list[Case] = []
+    options = {**PROFILES[profile], "max_examples": count, "database": None}
+
+    # a settings object of its own: the named profiles of the caller's process are left alone
+    @settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
+                                     HealthCheck.large_base_example], **options)
     @given(case_strategy(**kwargs))
     def collect(case: Case) -> None:
         if len(drawn) < count:

@@ -1,23 +1,17 @@
-"""Shared fixtures of the validation tests: hypothesis profiles and synthetic trajectories.
+"""Shared fixtures of the validation tests: synthetic trajectories.
 
-The hypothesis profile is ``ci`` (derandomised, no deadline) unless the environment
-variable HYPOTHESIS_PROFILE names another registered profile (``thorough``).
+The hypothesis profiles ``ci`` (derandomised, no deadline; the default) and ``thorough``
+come from ``tests/conftest.py`` (environment variable HYPOTHESIS_PROFILE); the tests here
+set their own example counts.
 """
 
 from __future__ import annotations
 
-import os
-from typing import Any
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import settings
-
-from stabcheck.strategies import register_profiles
-
-register_profiles()
-settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 def synthetic_trajectory(t: np.ndarray, z: np.ndarray, p: np.ndarray, pdot: np.ndarray,

@@ -66,3 +66,20 @@ def test_search_replay_reproduces_the_worst_margin(capsys):
     check = next(c for c in replay["checks"] if c["name"] == worst["check"])
     assert check["relative_margin"] == pytest.approx(worst["margin"], rel=1e-12, abs=1e-15)
     assert check["margin"] == pytest.approx(worst["absolute_margin"], rel=1e-12, abs=1e-15)
+
+
+def test_examples_summary_and_plots(capsys, tmp_path):
+    code, data = run_json(capsys, ["validate", "--gains", "paper", "--mode", "sharpened", "--examples", "3",
+                                   "--t-end", "1", "--json", "--quiet", "--no-refine"])
+    assert data["examples"] == 3 and data["profile"] == "ci"
+    by_name = {c["name"]: c for c in data["checks"]}
+    assert by_name["(36) lower"]["holds"] == 3 and by_name["saturation"]["violated"] == 0
+    assert all(c["holds"] + c["violated"] == c["applicable"] for c in data["checks"])
+    assert code == (0 if all(c["violated"] == 0 for c in data["checks"]) else 1)
+    main(["validate", "--gains", "paper", "--mode", "sharpened", "--t-end", "1", "--quiet", "--no-refine",
+          "--plot", str(tmp_path)])
+    capsys.readouterr()
+    from stabcheck.validation_plots import FIGURES
+
+    for name in FIGURES:
+        assert (tmp_path / name).stat().st_size > 1000

@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import HealthCheck, example, given, settings
 
 from stabcheck.params import PRESETS, Design
 from stabcheck.strategies import Case, case_strategy, cases_strategy, design_strategy, paper_case
@@ -110,7 +110,7 @@ def test_ub_and_x_stay_bounded(case: Case) -> None:
     assert r.check("ub bounded").verdict == "holds" and r.check("x bounded").verdict == "holds", r.case
 
 
-@settings(max_examples=2)
+@settings(max_examples=2, suppress_health_check=[HealthCheck.large_base_example, HealthCheck.too_slow])
 @given(cases_strategy(BATCH))
 def test_checks_on_an_ensemble(cases: list[Case]) -> None:
     """The ensemble path gives the same verdicts as the one-by-one path."""
