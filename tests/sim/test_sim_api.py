@@ -50,3 +50,12 @@ def test_monitors_of_an_empty_run_are_defined() -> None:
     tr = sim.simulate(PAPER_PLANT, PAPER_GAINS.replace(omega_x="1e300"), t_end=0.01)
     mon = compute_monitors(tr)
     assert mon.verdict_code == "non_finite" and not mon.t_end_reached
+
+
+def test_verification_entry_point_prints_every_study(capsys) -> None:
+    from sim import verification
+
+    assert verification.main() == 0
+    out = capsys.readouterr().out
+    for marker in ("4(a)", "4(b)", "4(c)", "4(d)", "observed orders"):
+        assert marker in out
