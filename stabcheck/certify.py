@@ -25,7 +25,7 @@ from .conditions import CONDITION_NAMES, CONDITIONS, ConditionSet, condition_set
 from .constants import LemmaConstants, sigma3_terms
 from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
 from .reduction import Reduction, decide, witness
-from .search import feasibility_program, rate_program, rationalise, search_varpi
+from .search import SolverError, feasibility_program, rate_program, rationalise, search_varpi
 
 OBJECTIVES = ("feasibility", "decay-rate", "bound")
 DENOMINATORS = (10 ** 6, 10 ** 9, 10 ** 12)
@@ -132,7 +132,13 @@ def irreducible_subset(cset: ConditionSet, plant: Plant, gains: Gains) -> Irredu
     witnesses: dict[str, Auxiliary | None] = {}
     for dropped in names:
         rest = tuple(n for n in names if n != dropped)
-        witnesses[dropped] = feasible_point(cset, plant, gains, rest)
+        try:
+            witnesses[dropped] = feasible_point(cset, plant, gains, rest)
+        except SolverError:
+            # The witness is an exhibit, not the certificate: irreducibility is decided
+            # exactly above, so a solver failure on a sub-problem leaves it None
+            # ("no exact witness found") instead of aborting the verdict.
+            witnesses[dropped] = None
     return IrreducibleSubset(names, certificate, witnesses)
 
 
