@@ -23,7 +23,7 @@ from stabcheck.conditions import CONDITION_NAMES, condition_set
 from stabcheck.constants import LemmaConstants
 from stabcheck.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
 from stabcheck.reduction import decide
-from stabcheck.search import feasibility_program
+from stabcheck.search import SolverError, feasibility_program
 
 from _sc_independent import designs, printed, printed_ok
 
@@ -72,6 +72,10 @@ def test_verdict_point_and_solver_sign(design):
 # bug (fixed in search.py, CHI_FLOOR): the witness "without (45)" was missing for this design
 # (chi2 -> 0+ is optimal there and the solver's 7.8e-15 rounded to 0), although t* = 0.17
 @example(("corrected", PAPER_PLANT.replace(s=2), PAPER_GAINS.replace(k1="0.75")))
+# bug (fixed in certify.irreducible_subset): Clarabel ended 'optimal_inaccurate' on the sub-problem
+# without (45), and the SolverError aborted the whole (exactly certified) verdict with exit 2
+@example(("paper", Plant(s=1, c="1.531", m="1.752", T="4.252", M="0.2", D="0.1"),
+          PAPER_GAINS.replace(k1=Fr(13019624, 9793465), k2="0.501", k3=Fr(22813089, 13019624), k4="0.1")))
 def test_infeasibility_certificate(design):
     """(iv)"""
     mode, plant, g = design
@@ -92,7 +96,10 @@ def test_infeasibility_certificate(design):
         assert decide(cs, plant, g, rest).feasible, f"{names} is not irreducible: without {dropped}"
         aux = iis.witnesses[dropped]
         if aux is None:  # allowed only if the solver cannot see the point (t* in the band)
-            t = feasibility_program(rest).solve(cs, plant, g).min_slack
+            try:
+                t = feasibility_program(rest).solve(cs, plant, g).min_slack
+            except SolverError:  # reported as "no exact witness found"; the verdict stands
+                continue
             assert t < 1e-6, f"witness without {dropped} missing although t* = {t}"
             continue
         assert check_point(cs, plant, g, aux, rest).ok

@@ -147,7 +147,10 @@ def test_solver_sign_agrees_with_reduction_on_subsets(design, subset):
     t = feasibility_program(subset).solve(cs, plant, g).min_slack
     if abs(t) >= 1e-6:
         assert (t > 0) == red.feasible, (t, red.reason)
-    if t >= 1e-6:  # and then a rational point for exactly that subset exists and checks
+    # and then a rational point for exactly that subset exists and checks.  Clarabel's own point
+    # can miss its reported t* by ~5e-5 near t* = 0 (observed: t* = 4.6e-6, (47) at the point
+    # -5.1e-5), so a point from the solver alone is demanded only from t* >= 1e-4 on.
+    if t >= 1e-4:
         aux = feasible_point(cs, plant, g, subset)
         assert aux is not None
         assert check_point(cs, plant, g, aux, subset).ok
@@ -201,15 +204,23 @@ def test_no_random_point_where_the_reduction_says_infeasible(mode, k1):
 
 
 @given(designs())
+# found by hypothesis: t* = 4.6e-6 but the solver's point fails (47) by 5.1e-5 after rounding;
+# certify still returns an exact point (the elimination's witness)
+@example(("sharpened", Plant(s=Fr(1, 5), c=Fr(933, 1000), m=Fr(1, 50), T=Fr(638, 1000), M=Fr(1, 5), D=Fr(1, 10)),
+          PAPER_GAINS.replace(k1=Fr(29345232883339334650934822814959159493, 401889280394749890844057592586790000),
+                              k2=Fr(929, 1000), k4=Fr(1, 10),
+                              k3=Fr(29747122163734084541778880407545949493,
+                                    29345232883339334650934822814959159493))))
 def test_exact_verdict_against_sampling(design):
-    """Where the elimination says infeasible, no sampled point satisfies all conditions exactly."""
+    """Where the elimination says infeasible, no sampled point satisfies all conditions exactly;
+    where it says feasible, the search (with the elimination's witness as fallback) constructs one."""
+    from stabcheck.certify import certify
+    from stabcheck.params import Design
     mode, plant, g = design
     cs = condition_set(mode)
     if decide(cs, plant, g).feasible:
-        aux = feasible_point(cs, plant, g)
-        t = feasibility_program().solve(cs, plant, g).min_slack
-        if t > 1e-6:
-            assert aux is not None and printed_ok(mode, plant, g, aux)
+        result = certify(Design(plant, g), mode, with_iis=False, with_remedy=False)
+        assert result.feasible and printed_ok(mode, plant, g, result.point.aux)
         return
     rng = np.random.default_rng(7)
     import dataclasses
