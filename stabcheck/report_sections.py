@@ -79,7 +79,7 @@ def section_sensitivity(ctx: Context) -> Section:
     s = ctx.settings
     plant, gains = ctx.design.plant, ctx.design.gains
     cases: list[tuple[str, dict[str, Any]]] = (
-        [(f"ωx = {w:g}", {"omega_x": w}) for w in (0.01, 0.1, 10.0)]
+        [(f"ωx = {w:g}", {"omega_x": w}) for w in (1e-12, 1e-8, 0.01, 0.1, 10.0)]
         + [(f"x(0) = {x:g}", {"x0": x}) for x in (-3.0, 1.0, 5.0)]
         + [(f"ub(0) = {u:g}", {"ub0": u}) for u in (-0.1, 0.1)]
         + [("controller knows d", {"controller_uses_d": True}),
