@@ -54,7 +54,7 @@ from .conditions import Values, condition_set, rho0
 from .constants import LemmaConstants, bound61_squared, sigma, sigma1, sigma2, ultimate_coefficient
 from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant
 
-__all__ = ["HOLDS", "VIOLATED", "COUNTEREXAMPLE", "ARTEFACT", "NOT_APPLICABLE", "GROWTH_FACTOR",
+__all__ = ["HOLDS", "VIOLATED", "COUNTEREXAMPLE", "ARTEFACT", "UNRESOLVED", "NOT_APPLICABLE", "GROWTH_FACTOR",
            "GROWTH_RATE_LIMIT", "LYAPUNOV_CHECKS", "EVENT_CHECKS", "SEARCH_EXCLUDED", "LyapunovFunctional",
            "lyapunov_functional", "lyapunov_from_fields", "time_derivative", "nussbaum_term",
            "discounted_integral", "nussbaum_antiderivative", "nussbaum_increments",
@@ -69,6 +69,8 @@ VIOLATED = "violated"                 # not (yet) refined
 COUNTEREXAMPLE = "counterexample"     # a proved inequality, violated, survives refinement
 PERSISTS = "violated, survives refinement"   # a check the theorem does not cover here, still violated
 ARTEFACT = "numerical artefact"       # violated, but not after refinement
+#: violated at both resolutions, but each time within the estimated numerical error: not established
+UNRESOLVED = "numerical artefact (unresolved)"
 NOT_APPLICABLE = "not applicable"
 
 #: |ub| > GROWTH_FACTOR uM or |x| > GROWTH_FACTOR counts as runaway (as sim.monitors does)
@@ -717,7 +719,9 @@ def simulate_cases(design: Design, cases: Sequence[Any], settings: RunSettings) 
 def classify_refinement(coarse: Check, fine: Check, *, covered: bool) -> Check:
     """Verdict of a violated check after refinement (dt, dz halved).
 
-    For the event checks (:data:`EVENT_CHECKS`: the constraint, the saturation and the
+    A violation that does not survive only because the refined one lies within its error
+    estimate is :data:`UNRESOLVED` ("numerical artefact (unresolved)"): not established, not
+    refuted.  For the event checks (:data:`EVENT_CHECKS`: the constraint, the saturation and the
     boundedness of ub and x) a violation survives when the refined run violates too.  For
     the inequalities, with a second-order method the margin behaves like m_h = m_0 + C h^2, so the
     extrapolated margin is m_0 = (4 m_{h/2} - m_h) / 3.  The violation *survives* when the
@@ -740,8 +744,9 @@ def classify_refinement(coarse: Check, fine: Check, *, covered: bool) -> Check:
         # beyond the refined run's own error estimate, and still negative when extrapolated
         survives = (not math.isfinite(m_h2) or m_h2 < -fine.error_estimate) \
             and (not math.isfinite(m0) or m0 < 0) and fine.verdict != HOLDS
-    verdict = (COUNTEREXAMPLE if covered else PERSISTS) if survives else ARTEFACT
-    within = coarse.name not in EVENT_CHECKS and math.isfinite(m_h2) and abs(m_h2) <= fine.error_estimate
+    within = coarse.name not in EVENT_CHECKS and math.isfinite(m_h2) and m_h2 < 0 \
+        and abs(m_h2) <= fine.error_estimate
+    verdict = (COUNTEREXAMPLE if covered else PERSISTS) if survives else (UNRESOLVED if within else ARTEFACT)
     note = (f"refined (dt, dz halved): margin {m_h2:.6g} (error estimate {fine.error_estimate:.3g}) at t = "
             f"{fine.worst_time}, extrapolated {m0:.6g}: "
             f"{'the violation survives' if survives else 'the violation does not survive'}"
