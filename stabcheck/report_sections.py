@@ -61,14 +61,33 @@ def section_simulation(ctx: Context) -> Section:
     names = [p.name for p in written]
     figs = "\n".join(f"![{n}](figures/{n})" for n in names)
     rows = [_monitor_row("free (u = 0)", m_free), _monitor_row("controlled", m_ctrl)]
+    sig = controlled.signals
+    first = {name: float(sig[name][0]) for name in ("gamma2", "v3", "dgamma2_dy2", "epsbar", "xdot")}
+    omega_x = float(gains.omega_x)
+    frequency = abs(first["xdot"]) / (2 * 3.141592653589793)
+    why = (
+        "Why: the control law evaluated at the initial state (first stored instant, before any time step "
+        f"matters) demands γ2 = {first['gamma2']:.4g} N against uM = {float(gains.uM):g} N, so "
+        f"v3 = {first['v3']:.4g}; with ∂γ2/∂y2 = {first['dgamma2_dy2']:.4g} the robust term of (23) gives "
+        f"ε̄ = {first['epsbar']:.3g}, and (25) drives the Nussbaum state at ẋ = ωx M v3 ε̄ = "
+        f"{first['xdot']:.3g} per second (ωx = {omega_x:g}). N(x) = x² cos x then runs through about "
+        f"{frequency:.2g} cycles per second, far faster than any time step can follow: a sampled implementation "
+        "turns ub into a pseudo-random sequence and u into a saturated bang-bang input. That is what the "
+        "simulation shows at every resolution tried (see the convergence section: single runs do not converge, "
+        "while their statistics are the same at every resolution). Whether the continuous-time loop, whose input would switch at that rate and "
+        "average out, crosses B is not decided by any simulation at a resolvable time step; in neither case "
+        "does the control act as the paper's figures show. With ωx of order 1e-12 the loop behaves as in the "
+        "paper (see the sensitivity table).")
+    first["switching_frequency"] = frequency
     body = (f"The closed loop as printed, with the paper's gains over {s.t_end:g} s ({SIM_DEFAULTS}; "
             "[the simulator](simulator.md) states the scheme, its order and how p̈′(s,t) is obtained).\n\n"
             + _table(MONITOR_HEADER, rows)
             + f"\n\nVerdict, free: {m_free['verdict']}\n\nVerdict, controlled: {m_ctrl['verdict']}\n\n"
+            + why + "\n\n"
             + "The paper's Figures 2-7 as this simulator draws them, with the Nussbaum state and gain:\n\n"
             + figs)
     return Section("Simulation of the closed loop", body,
-                   {"free": m_free, "controlled": m_ctrl, "t_end": s.t_end}, names)
+                   {"free": m_free, "controlled": m_ctrl, "t_end": s.t_end, "initial_control": first}, names)
 
 
 @register_section
@@ -258,10 +277,13 @@ def section_claims(ctx: Context) -> Section:
          f"**{sharp['checks'].get('ub bounded')}**, x bounded: **{sharp['checks'].get('x bounded')}**.",
          "`python -m stabcheck simulate --gains paper --json`"],
         ["Figs. 4-5: |p(s,t)| stays below B = 0.12 under the control",
-         f"Paper's run: max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
+         f"Simulated (Δt = 1e-4): max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
          f"{_fmt(ctrl['first_breach_time'])} s; {breaches} of {len(sens)} variants of the unstated ωx, x(0), "
-         f"ub(0), p̈′ estimate reach B. Constraint check with valid constants: "
-         f"**{sharp['checks'].get('constraint')}**.",
+         f"ub(0), p̈′ estimate reach B; constraint check with valid constants: "
+         f"**{sharp['checks'].get('constraint')}**. The Nussbaum state moves at "
+         f"{_fmt(abs(sim_['initial_control']['xdot']), 2)} per second from t = 0, so the breach belongs to "
+         "sampled implementations; for the continuous-time loop it is not decided. Only ωx ≈ 1e-12 gives the "
+         "paper's picture.",
          "`python -m stabcheck simulate --gains paper`; `python -m stabcheck validate --gains paper`"],
         ["Figs. 6-7: |u| ≤ uM, with no chattering (contribution iii)",
          f"|u| ≤ uM holds by construction (max |u| = {_fmt(ctrl['max_abs_u'])}); but u is saturated "
