@@ -19,7 +19,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from stabcheck.certify import certify, check_point, smallest_infeasible_subsets
-from stabcheck.conditions import CONDITION_NAMES, condition_set
+from stabcheck.conditions import condition_set
 from stabcheck.constants import LemmaConstants
 from stabcheck.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
 from stabcheck.reduction import decide
@@ -138,7 +138,7 @@ def test_optimum_not_improved_by_perturbation(design, objective, seed):
     for scale in (1e-6, 1e-4, 1e-2):
         for _ in range(15):
             factors = np.exp(rng.normal(0.0, scale, 6))
-            pert = Auxiliary(**{k: getattr(aux, k) * Fr(float(f)) for k, f in zip(AUX_FIELDS, factors)})
+            pert = Auxiliary(**{k: getattr(aux, k) * Fr(float(f)) for k, f in zip(AUX_FIELDS, factors, strict=True)})
             if not check_point(cs, plant, g, pert).ok:
                 continue
             value = float(_objective(cs, plant, g, pert, objective))

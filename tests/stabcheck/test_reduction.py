@@ -4,7 +4,6 @@ and agreement with the solver and with random sampling on every subset."""
 from __future__ import annotations
 
 import itertools
-import math
 from fractions import Fraction as Fr
 
 import numpy as np
@@ -195,9 +194,9 @@ def test_no_random_point_where_the_reduction_says_infeasible(mode, k1):
     import dataclasses
     hits = 0
     for row in _samples(cs, P, g, rng, 4000):
-        v = dataclasses.replace(vf, **dict(zip(("zeta", "beta", "chi1", "chi2", "chi3", "chi4"), map(float, row))))
+        v = dataclasses.replace(vf, **dict(zip(("zeta", "beta", "chi1", "chi2", "chi3", "chi4"), map(float, row), strict=True)))
         if all(c.raw(v) > -1e-9 for c in CONDITIONS):  # float prefilter, generous
-            aux = Auxiliary(**{k: Fr(float(x)) for k, x in zip(("zeta", "beta", "chi1", "chi2", "chi3", "chi4"), row)})
+            aux = Auxiliary(**{k: Fr(float(x)) for k, x in zip(("zeta", "beta", "chi1", "chi2", "chi3", "chi4"), row, strict=True)})
             assert not check_point(cs, P, g, aux).ok, aux
             hits += 1
     assert hits < 4000
@@ -227,9 +226,9 @@ def test_exact_verdict_against_sampling(design):
     vf = cs.values(plant, g, None, exact=False)
     names = ("zeta", "beta", "chi1", "chi2", "chi3", "chi4")
     for row in _samples(cs, plant, g, rng, 300):
-        v = dataclasses.replace(vf, **dict(zip(names, map(float, row))))
+        v = dataclasses.replace(vf, **dict(zip(names, map(float, row), strict=True)))
         if all(c.raw(v) > -1e-9 for c in CONDITIONS):
-            aux = Auxiliary(**{k: Fr(float(x)) for k, x in zip(names, row)})
+            aux = Auxiliary(**{k: Fr(float(x)) for k, x in zip(names, row, strict=True)})
             assert not printed_ok(mode, plant, g, aux)
 
 

@@ -16,7 +16,7 @@ from scipy.optimize import differential_evolution, minimize
 from stabcheck.certify import certify
 from stabcheck.conditions import CONDITION_NAMES, CONDITIONS, condition_set
 from stabcheck.constants import sigma, ultimate_coefficient
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design, Gains, Plant
+from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design, Plant
 from stabcheck.reduction import decide
 from stabcheck.search import FeasibilityProgram, RateProgram, feasibility_program, search_varpi
 
@@ -79,7 +79,7 @@ def _vector_slacks(base, X):
 
     The condition objects are evaluated on numpy arrays directly; only Lemma 3's raw
     value uses the Python min of two numbers, so it is vectorised here the same way."""
-    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X))))
+    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X), strict=True)))
     rows = []
     for c in CONDITIONS:
         if c.name == "lemma3":
@@ -90,7 +90,7 @@ def _vector_slacks(base, X):
 
 
 def _scalar_min_slack(base, x):
-    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(x).tolist())))
+    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(x).tolist(), strict=True)))
     return min(c.slack(v) for c in CONDITIONS)
 
 
@@ -114,7 +114,7 @@ def _de_min_slack(cs, plant, g, seed):
 
 
 def _objective_vec(base, X, objective):
-    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X))))
+    v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X), strict=True)))
     worst = _vector_slacks(base, X).min(axis=0)
     zt = v.zeta * v.T
     a = np.abs(v.beta * v.T - 1)
@@ -135,7 +135,7 @@ def _de_objective(cs, plant, g, objective, seed):
     base = _float_values(cs, plant, g)
 
     def scalar(x):
-        v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(x).tolist())))
+        v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(x).tolist(), strict=True)))
         worst = min(c.slack(v) for c in CONDITIONS)
         if worst <= 0:
             return 1e6 - 1e3 * worst
@@ -153,7 +153,7 @@ RNG = np.random.default_rng(2020)
 
 def _random_design(i):
     r = np.random.default_rng(1000 + i)
-    u = lambda lo, hi: Fr(str(round(float(r.uniform(lo, hi)), 3)))  # noqa: E731
+    u = lambda lo, hi: Fr(str(round(float(r.uniform(lo, hi)), 3)))
     plant = Plant(s=u(0.2, 4), c=u(0.05, 2), m=u(0.02, 2), T=u(0.5, 20), M=u(0.2, 5), D="0.1")
     gains = G.replace(k1=u(0.05, 3), k2=u(0.6, 5), k3=u(0.1, 20), k4=u(0.1, 20))
     return ["paper", "corrected", "sharpened"][i % 3], plant, gains
