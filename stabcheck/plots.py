@@ -17,6 +17,15 @@ def _pyplot() -> Any:
     return plt
 
 
+def _save(plt: Any, fig: Any, path: str | Path) -> Path:
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
+
 def plot_sweep_1d(sweep: Any, path: str | Path) -> Path:
     """Solver min slack along the parameter, coloured by the certified verdict, boundaries marked."""
     plt = _pyplot()
@@ -36,12 +45,7 @@ def plot_sweep_1d(sweep: Any, path: str | Path) -> Path:
     ax.set_ylabel("largest minimum normalised slack")
     ax.set_title(f"feasibility of (44)-(51) and Lemma 3 along {sweep.param} (mode {sweep.mode})")
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_sweep_2d(sweep: Any, path: str | Path) -> Path:
@@ -57,9 +61,4 @@ def plot_sweep_2d(sweep: Any, path: str | Path) -> Path:
     ax.set_xlabel(sweep.params[0])
     ax.set_ylabel(sweep.params[1])
     ax.set_title(f"feasible (green) / infeasible (red), mode {sweep.mode}")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
