@@ -313,7 +313,7 @@ def _optimise(cset: ConditionSet, plant: Plant, gains: Gains, objective: str
     if found is None:
         return None
     program = rate_program(objective)
-    for margin in (0.0, 1e-10, 1e-8, 1e-6):
+    for margin in (0.0, 1e-10, 1e-8, 1e-7, 3e-7, 1e-6):
         if margin == 0.0:
             point = found.point
         else:
