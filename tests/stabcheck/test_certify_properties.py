@@ -119,6 +119,12 @@ def _objective(cs, plant, g, aux, objective):
 @example(("sharpened", PAPER_PLANT, PAPER_GAINS), "bound", 0)
 @example(("paper", PAPER_PLANT, PAPER_GAINS.replace(k1="1.5")), "bound", 0)
 @example(("paper", PAPER_PLANT, PAPER_GAINS.replace(k1="1")), "bound", 0)
+# bug (fixed in certify._optimise, margin ladder): the certified sigma was 1.37e-4 below the
+# solver's optimum here (the margins jumped from 1e-8 to 1e-6; the solver misses by ~4e-7)
+@example(("sharpened", Plant(s=Fr(64, 125), c=Fr(373, 200), m=Fr(589, 1000), T=Fr(1619, 125),
+                             M=Fr(4207, 1000), D=Fr(1, 10)),
+          PAPER_GAINS.replace(k1=Fr(2931, 1000), k2=Fr(657, 500), k3=Fr(4993, 500), k4=Fr(2873, 200))),
+         "decay-rate", 0)
 def test_optimum_not_improved_by_perturbation(design, objective, seed):
     """(v) Perturbing the certified optimum by relative 1e-6..1e-2 never beats the solver's
     optimum by more than 1e-6 relative, and the certified (exactly checked) value is within

@@ -186,7 +186,8 @@ def test_de_does_not_beat_the_convex_optimum(case):
 
 
 OPT_CASES = [("sharpened", P, G), ("paper", P, G.replace(k1="1.5")), ("paper", P, G.replace(k1=1)),
-             ("corrected", P.replace(s=2), G.replace(k1="0.4"))]
+             ("corrected", P.replace(s=2), G.replace(k1="0.4")),
+             _random_design(0), _random_design(5), _random_design(6)]  # random feasible ones
 
 
 @pytest.mark.parametrize("case", range(len(OPT_CASES)))
