@@ -200,12 +200,31 @@ def section_boundaries(ctx: Context) -> Section:
     figures.append(name)
     numbers["map_boundary"] = mp.boundary
     numbers["map_feasible_fraction"] = float(mp.feasible.mean())
+    ctx.progress("k1 x c map, mode paper")
+    mp2 = sweep_2d(ctx.design.plant, ctx.design.gains, ("k1", "c"),
+                   (np.linspace(0.05, 3, nx), np.geomspace(0.02, 8, ny)), "paper")
+    name2 = "map_k1_c_paper.png"
+    plot_sweep_2d(mp2, s.figures / name2)
+    figures.append(name2)
+    numbers["map_paper_boundary"] = mp2.boundary
+    paper_set = condition_set("paper")
+    plant = ctx.design.plant
+    omega = float(paper_set.varpi_coefficient(plant))
+    a2 = float(paper_set.young42 ** 2 * paper_set.poincare(plant) / plant.T)
+    disc = max(0.0, omega ** 2 - 4 * a2 * float(plant.m))  # R49(c) >= 1/omega: a2 c^2 - omega c + m <= 0
+    c_lo, c_hi = (omega - disc ** 0.5) / (2 * a2), (omega + disc ** 0.5) / (2 * a2)
+    numbers["paper_c_interval_R_eq_1_over_omega"] = [c_lo, c_hi]
     rows = [[_fmt(t), f"{b:.7f}"] for b, t in mp.boundary]
+    rows2 = [[_fmt(c), f"{b:.7f}"] for b, c in mp2.boundary]
     body = ("Along κ1 (0.1 to 10, the other gains as in the paper), with each boundary bisected to 1e-6 "
             "with exact decisions:\n\n" + "\n".join(parts)
             + f"\n\nA map of κ1 × T in `sharpened` mode ({nx} × {ny} grid, "
             f"{100 * mp.feasible.mean():.1f}% feasible):\n\n![k1 x T](figures/{name})\n\n"
-            + _table(["T", "κ1 boundary"], rows))
+            + _table(["T", "κ1 boundary"], rows)
+            + f"\n\nA map of κ1 × c in `paper` mode ({nx} × {ny} grid, {100 * mp2.feasible.mean():.1f}% feasible; "
+            "the damping c enters through R = min(1/ω, c/(m + c² y² C/T)), so outside "
+            f"c ∈ [{c_lo:.4g}, {c_hi:.4g}] the limit 2R falls below 2/ω = {2 / omega:.4g}):\n\n"
+            f"![k1 x c](figures/{name2})\n\n" + _table(["c", "κ1 boundary"], rows2))
     return Section("Feasibility boundaries", body, numbers, figures)
 
 
