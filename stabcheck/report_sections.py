@@ -274,7 +274,9 @@ def section_claims(ctx: Context) -> Section:
          f"Theorem 1: **{status('Theorem 1')}**; p″ bounded: **{pdd}**. "
          f"Simulated: max |ub| = {_fmt(ctrl['max_abs_ub'], 3)}, x in [{_fmt(ctrl['x_min'], 3)}, "
          f"{_fmt(ctrl['x_max'], 3)}]; with valid (sharpened) constants, ub bounded: "
-         f"**{sharp['checks'].get('ub bounded')}**, x bounded: **{sharp['checks'].get('x bounded')}**.",
+         f"**{sharp['checks'].get('ub bounded')}**, x bounded: **{sharp['checks'].get('x bounded')}** "
+         "(at every resolution tried; the runs are not converged, but ẋ at t = 0 is "
+         f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself).",
          "`python -m stabcheck simulate --gains paper --json`"],
         ["Figs. 4-5: |p(s,t)| stays below B = 0.12 under the control",
          f"Simulated (Δt = 1e-4): max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
