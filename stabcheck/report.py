@@ -192,20 +192,20 @@ def section_boundaries(ctx: Context) -> Section:
                      + f" ({sum(x.feasible for x in sw.samples)} of {len(sw.samples)} samples feasible) "
                      f"![k1 sweep, {mode}](figures/{name})")
     nx, ny = s.map_shape
-    ctx.progress("k1 x T map, mode sharpened")
-    mp = sweep_2d(ctx.design.plant, ctx.design.gains, ("k1", "T"),
-                  (np.linspace(0.2, 15, nx), np.linspace(1, 20, ny)), "sharpened")
-    name = "map_k1_T_sharpened.png"
-    plot_sweep_2d(mp, s.figures / name)
-    figures.append(name)
+
+    def feasibility_map(second: str, second_values: np.ndarray, k1_values: np.ndarray, mode: str
+                        ) -> tuple[Any, str]:
+        ctx.progress(f"k1 x {second} map, mode {mode}")
+        result = sweep_2d(ctx.design.plant, ctx.design.gains, ("k1", second), (k1_values, second_values), mode)
+        figure = f"map_k1_{second}_{mode}.png"
+        plot_sweep_2d(result, s.figures / figure)
+        figures.append(figure)
+        return result, figure
+
+    mp, name = feasibility_map("T", np.linspace(1, 20, ny), np.linspace(0.2, 15, nx), "sharpened")
     numbers["map_boundary"] = mp.boundary
     numbers["map_feasible_fraction"] = float(mp.feasible.mean())
-    ctx.progress("k1 x c map, mode paper")
-    mp2 = sweep_2d(ctx.design.plant, ctx.design.gains, ("k1", "c"),
-                   (np.linspace(0.05, 3, nx), np.geomspace(0.02, 8, ny)), "paper")
-    name2 = "map_k1_c_paper.png"
-    plot_sweep_2d(mp2, s.figures / name2)
-    figures.append(name2)
+    mp2, name2 = feasibility_map("c", np.geomspace(0.02, 8, ny), np.linspace(0.05, 3, nx), "paper")
     numbers["map_paper_boundary"] = mp2.boundary
     paper_set = condition_set("paper")
     plant = ctx.design.plant
