@@ -39,6 +39,11 @@ zeta sigma3, i.e. the concave geometric mean sqrt(zeta sigma3).  The outer
 search over varpi in (0, 1) is a one-dimensional grid refined by a bounded
 scalar search; it is global up to the grid's resolution, which is reported.
 
+For the solver each lifted variable is further divided by its natural size
+(zeta by zeta_bar = 2 k3/T, g by zeta_bar/k1, j by beta T/(c y C), ...), a
+diagonal change of variables that changes nothing mathematically but keeps
+Clarabel accurate on badly scaled designs.
+
 Every problem is built once per condition set with ``cp.Parameter`` values for
 the plant and gains (DPP: ``problem.is_dpp()`` holds), so sweeps only re-solve.
 A solver status other than optimal or infeasible raises :class:`SolverError`;
@@ -136,8 +141,9 @@ class _Coefficients:
         natural = {"zeta": zbar, "beta": beta_n, "g": zbar / g["k1"], "h": 2 / p["T"] + g["k1"] * zbar,
                    "q": p["T"] * zbar, "j": beta_n * p["T"] / (p["c"] * y * C) if p["c"] > 0 else 1.0}
         boxes = {f"box_{k}": max(BOX, 10 * v) for k, v in natural.items()}
+        sizes = {f"size_{k}": v for k, v in natural.items()}
         return cls({
-            **boxes,
+            **boxes, **sizes,
             "T": p["T"], "k1": g["k1"], "k3": g["k3"], "k2": g["k2"], "k4": g["k4"], "M": p["M"],
             "c": p["c"], "m": p["m"], "cyC": p["c"] * y * C, "cy": p["c"] * y, "omega": omega,
             "zbar": zbar, "inv_zbar": 1 / zbar, "scale49": scale49,
@@ -165,63 +171,83 @@ class FeasibilityProgram:
 
     def __init__(self, subset: Iterable[str] | None = None) -> None:
         self.subset = tuple(CONDITION_NAMES if subset is None else subset)
-        names = ["T", "k1", "T_2k3", "Tk1_2k3", "inv_2k3", "Tk1_2", "T_2", "Tk1sq_2", "inv_2k1",
-                 "cyC_Tzbar", "c_s49", "m_s49", "cy_s49", "omega_zbar", "inv_zbar",
+        # Every coefficient below is one nonnegative parameter (DPP), already multiplied by the
+        # natural sizes of the variables it meets: the program works in scaled variables
+        # zeta = S_zeta Z, beta = S_beta Bv, g = S_g G, h = S_h H, q = S_q Q, j = S_j J (the
+        # sizes of _Coefficients.of), so that every variable is of order one for Clarabel.
+        names = ["a44", "a45", "b45", "b46", "c46", "a47", "b47", "c47", "d47", "a48", "b48",
+                 "a49", "b49", "c49", "lem_beta", "lem_zeta", "T_sb",
                  "box_zeta", "box_beta", "box_g", "box_h", "box_q", "box_j"]
         self.par = {n: _pos(n) for n in names}
         self.tau4_norm = cp.Parameter(name="tau4_norm")
         P = self.par
-        self.zeta = cp.Variable(name="zeta")
-        self.beta = cp.Variable(name="beta")
-        self.g = cp.Variable(name="g")  # zeta chi1
-        self.h = cp.Variable(name="h")  # zeta chi2
-        self.q = cp.Variable(name="q", nonneg=True)  # |beta T - 1| chi4
-        self.j = cp.Variable(name="j")  # beta chi3
+        self.zeta = cp.Variable(name="zeta_scaled")
+        self.beta = cp.Variable(name="beta_scaled")
+        self.g = cp.Variable(name="g_scaled")  # zeta chi1 / S_g
+        self.h = cp.Variable(name="h_scaled")  # zeta chi2 / S_h
+        self.q = cp.Variable(name="q_scaled", nonneg=True)  # |beta T - 1| chi4 / S_q
+        self.j = cp.Variable(name="j_scaled")  # beta chi3 / S_j
         self.t = cp.Variable(name="t")
         self.e = cp.Variable(name="beta_T_minus_1")  # beta T - 1, kept parameter-free for DPP
         zeta, beta, g, h, q, j, t = self.zeta, self.beta, self.g, self.h, self.q, self.j, self.t
         self.slack_exprs: dict[str, cp.Expression] = {
-            "(44)": 1 - P["T_2k3"] * zeta,
-            "(45)": P["T_2k3"] * zeta - P["Tk1_2k3"] * cp.quad_over_lin(zeta, h),
-            "(46)": P["T_2k3"] * zeta - P["Tk1_2k3"] * g - P["inv_2k3"] * q,
-            "(47)": (1 + P["Tk1_2"] * zeta - P["T_2"] * h - P["T_2"] * cp.quad_over_lin(zeta, g)
-                     - P["inv_2k1"] * cp.quad_over_lin(self.e, q)),
-            "(48)": P["inv_zbar"] * beta - P["cyC_Tzbar"] * j,
-            "(49)": P["c_s49"] * zeta - P["m_s49"] * beta - P["cy_s49"] * cp.quad_over_lin(beta, j),
+            "(44)": 1 - P["a44"] * zeta,
+            "(45)": P["a45"] * zeta - P["b45"] * cp.quad_over_lin(zeta, h),
+            "(46)": P["a45"] * zeta - P["b46"] * g - P["c46"] * q,
+            "(47)": (1 + P["a47"] * zeta - P["b47"] * h - P["c47"] * cp.quad_over_lin(zeta, g)
+                     - P["d47"] * cp.quad_over_lin(self.e, q)),
+            "(48)": P["a48"] * beta - P["b48"] * j,
+            "(49)": P["a49"] * zeta - P["b49"] * beta - P["c49"] * cp.quad_over_lin(beta, j),
             "(50)": self.tau4_norm + 0 * t,
             "(51)": 1 + 0 * t,
         }
-        constraints = [self.e == P["T"] * beta - 1]
+        constraints = [self.e == P["T_sb"] * beta - 1]
         # (51)'s slack is the constant 1, i.e. the constraint t <= 1 added below; the duplicate
         # made Clarabel fail on some subsets, so it is not stated twice.
         constraints += [self.slack_exprs[n] >= t for n in self.subset if n not in ("lemma3", "(51)")]
         if "lemma3" in self.subset:
-            constraints += [P["omega_zbar"] * beta >= t,
-                            P["inv_zbar"] * zeta - P["omega_zbar"] * beta >= t]
+            constraints += [P["lem_beta"] * beta >= t, P["lem_zeta"] * zeta - P["lem_beta"] * beta >= t]
         # Keep the program bounded when a subset leaves directions free.  Each bound is
-        # max(BOX, 10 x the variable's natural size) (see _Coefficients.of): a fixed 1e3 cut
-        # the optimum off when, e.g., j = beta chi3 ~ beta T/(c y C) exceeds 1e3.
+        # max(BOX, 10 x the variable's natural size), here divided by that size.
         self.box = BOX
         constraints += [t <= 1, zeta <= P["box_zeta"], beta <= P["box_beta"], g <= P["box_g"],
                         h <= P["box_h"], q <= P["box_q"], j <= P["box_j"],
                         zeta >= 0, beta >= 0, g >= 0, h >= 0, j >= 0]
         self.problem = cp.Problem(cp.Maximize(t), constraints)
+        self.sizes: dict[str, float] = {}
 
     def is_dpp(self) -> bool:
         return self.problem.is_dpp()
 
     def set(self, cset: ConditionSet, plant: Plant, gains: Gains) -> None:
-        coeffs = _Coefficients.of(cset, plant, gains).values
+        c = _Coefficients.of(cset, plant, gains).values
+        sz, sb, sg, sh, sq, sj = (c[f"size_{k}"] for k in ("zeta", "beta", "g", "h", "q", "j"))
+        self.sizes = {"zeta": sz, "beta": sb, "g": sg, "h": sh, "q": sq, "j": sj}
+        values = {
+            "a44": c["T_2k3"] * sz, "a45": c["T_2k3"] * sz, "b45": c["Tk1_2k3"] * sz * sz / sh,
+            "b46": c["Tk1_2k3"] * sg, "c46": c["inv_2k3"] * sq,
+            "a47": c["Tk1_2"] * sz, "b47": c["T_2"] * sh, "c47": c["T_2"] * sz * sz / sg,
+            "d47": c["inv_2k1"] / sq,
+            "a48": c["inv_zbar"] * sb, "b48": c["cyC_Tzbar"] * sj,
+            "a49": c["c_s49"] * sz, "b49": c["m_s49"] * sb, "c49": c["cy_s49"] * sb * sb / sj,
+            "lem_beta": c["omega_zbar"] * sb, "lem_zeta": c["inv_zbar"] * sz, "T_sb": c["T"] * sb,
+        }
+        for k in self.sizes:
+            values[f"box_{k}"] = c[f"box_{k}"] / self.sizes[k]
         for name, par in self.par.items():
-            par.value = coeffs[name]
-        self.tau4_norm.value = coeffs["tau4_norm"]
+            par.value = values[name]
+        self.tau4_norm.value = c["tau4_norm"]
+
+    def unscaled(self, name: str) -> float:
+        """The solved value of a lifted variable in its own units."""
+        return self.sizes[name] * _val(getattr(self, name))
 
     def solve(self, cset: ConditionSet, plant: Plant, gains: Gains) -> FeasibilitySolution:
         self.set(cset, plant, gains)
         status = _solve(self.problem)
         if status == cp.INFEASIBLE:  # cannot happen: t is free; kept as a guard
             raise SolverError("feasibility program reported infeasible although t is unbounded below")
-        zeta, beta, q = _val(self.zeta), _val(self.beta), _val(self.q)
+        zeta, beta, q = self.unscaled("zeta"), self.unscaled("beta"), self.unscaled("q")
         # zeta, beta -> 0+ is optimal for some subsets (e.g. (44) alone); see CHI_FLOOR below
         zeta, beta = max(zeta, CHI_FLOOR), max(beta, CHI_FLOOR)
         a = abs(beta * plant.as_floats()["T"] - 1)
@@ -231,9 +257,9 @@ class FeasibilityProgram:
         # weight is lifted to CHI_FLOOR (the exact check decides whether the point holds).
         point = {
             "zeta": zeta, "beta": beta,
-            "chi1": max(_val(self.g) / zeta, CHI_FLOOR) if zeta > 0 else np.nan,
-            "chi2": max(_val(self.h) / zeta, CHI_FLOOR) if zeta > 0 else np.nan,
-            "chi3": max(_val(self.j) / beta, CHI_FLOOR) if beta > 0 else np.nan,
+            "chi1": max(self.unscaled("g") / zeta, CHI_FLOOR) if zeta > 0 else np.nan,
+            "chi2": max(self.unscaled("h") / zeta, CHI_FLOOR) if zeta > 0 else np.nan,
+            "chi3": max(self.unscaled("j") / beta, CHI_FLOOR) if beta > 0 else np.nan,
             "chi4": chi4,
         }
         return FeasibilitySolution(_val(self.t), point, status)

@@ -15,7 +15,6 @@ from __future__ import annotations
 from fractions import Fraction as Fr
 
 import numpy as np
-import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
@@ -152,12 +151,12 @@ def test_optimum_not_improved_by_perturbation(design, objective, seed):
             assert value <= solver + 1e-6 * abs(solver), (scale, value, solver)
 
 
-# Found by hypothesis (thorough profile), not fixed: the sharpened corner s = 0.2, c = 0.05,
+# Found by hypothesis (thorough profile), fixed by scaling the lifted variables: the sharpened corner s = 0.2, c = 0.05,
 # m = 0.02, T = 1.336 with k1 at (1 - 1e-6) of its limit 2R.  The supremum of the minimum
 # slack is within ~1e-7 of 0 (the elimination: feasible, max G = 4e-6; differential evolution
 # reaches -2.3e-7), but Clarabel reports t* = -1.52e-6, outside the 1e-6 band of property (iii).
-# certify's verdict is still right (the elimination's witness).  The lifted program is badly
-# scaled here (j = beta chi3 ~ 2.5e3 while the slacks are ~1e-6).
+# certify's verdict was right all along (the elimination's witness).  The lifted program was badly
+# scaled here (j = beta chi3 ~ 2.5e3 while the slacks are ~1e-6); its variables are now scaled.
 NEAR_ZERO_CASE = ("sharpened", Plant(s="0.2", c="0.05", m="0.02", T="1.336", M="0.2", D="0.1"),
                   PAPER_GAINS.replace(
                       k1=Fr(5494074289193281697776995507249317451, 1099232623321279660835059936509800000),
@@ -172,9 +171,9 @@ def test_near_zero_case_verdict():
     assert printed_ok(mode, plant, g, result.point.aux)
 
 
-@pytest.mark.xfail(strict=True, reason="known: Clarabel's t* = -1.5e-6 for a feasible design whose "
-                                       "supremum is ~0 (see comment above)")
 def test_near_zero_case_solver_sign():
+    # Was a strict xfail (t* = -1.5e-6) until the feasibility program scaled its variables
+    # by their natural sizes.
     mode, plant, g = NEAR_ZERO_CASE
     t = feasibility_program().solve(condition_set(mode), plant, g).min_slack
     assert t > -1e-6

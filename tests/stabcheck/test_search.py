@@ -235,8 +235,8 @@ def test_bound_objective_regression_k1_1_5():
 # * CORNER_CASE (sharpened, the corner s = 0.2, c = 0.05, m = 0.02, T = 0.5 of the sampled
 #   ranges, k1 at 0.999 of its limit 2R, found by hypothesis): j = beta chi3 ~ beta T/(c y C)
 #   ~ 2500; t* was -2.5e-5 (DE: +4.6e-5).
-# Remaining (not fixed): on BOX_CASE Clarabel's 'optimal' t* = 0.00506 is still 5% below DE's
-# 0.00533 -- the lifted program would need its variables scaled by zbar, k1, T.
+# On BOX_CASE Clarabel's 'optimal' t* was 5% below DE's 0.00533 until the lifted program's
+# variables were scaled by their natural sizes; test_box_case_solver_value now holds.
 BOX_CASE = ("paper", Plant(s=4, c="0.02", m=2, T="0.5", M=1, D="0.1"), G.replace(k1="0.015", k3=100))
 CORNER_CASE = ("sharpened", Plant(s="0.2", c="0.05", m="0.02", T="0.5", M="0.2", D="0.1"),
                G.replace(k1=Fr(98597347966882489327026186518559, 19759208802178676541947184488200),
@@ -257,9 +257,9 @@ def test_badly_scaled_designs(case):
     assert result.feasible and result.point.ok
 
 
-@pytest.mark.xfail(strict=True, reason="known: Clarabel's optimum on the badly scaled BOX_CASE is 5% "
-                                       "below a point DE finds (see comment above)")
 def test_box_case_solver_value():
+    # Was a strict xfail (Clarabel 5% below DE) until the feasibility program scaled its
+    # variables by their natural sizes.
     mode, plant, g = BOX_CASE
     cs = condition_set(mode)
     t_star = feasibility_program().solve(cs, plant, g).min_slack
