@@ -285,35 +285,43 @@ class RateProgram:
         if objective not in ("decay-rate", "bound"):
             raise ValueError(f"objective must be 'decay-rate' or 'bound', got {objective!r}")
         self.objective = objective
-        names = ["T", "k1", "k3", "T_2", "Tk1_2", "Tk1sq_2", "rT", "two_r", "two_r_cyC_T",
-                 "two_r_cy_m", "cap", "margin"]
+        # As in FeasibilityProgram, the variables are divided by their natural sizes
+        # (zeta = S_zeta Z, g = S_g G, h = S_h H, q = S_q Q, chi3 = S_chi3 X) and every
+        # coefficient is one parameter with the sizes folded in.
+        names = ["k3", "a44", "b45", "b46", "c46", "a47", "b47", "c47", "d47", "rT_sz",
+                 "two_r", "b_tau2", "b_tau3", "cap", "margin",
+                 "box_zeta", "box_g", "box_h", "box_q", "box_chi3"]
         self.par = {n: _pos(n) for n in names}
         P = self.par
-        self.zeta = cp.Variable(name="zeta", nonneg=True)
-        self.g = cp.Variable(name="g", nonneg=True)
-        self.h = cp.Variable(name="h", nonneg=True)
-        self.q = cp.Variable(name="q", nonneg=True)
-        self.chi3 = cp.Variable(name="chi3", nonneg=True)
+        self.zeta = cp.Variable(name="zeta_scaled", nonneg=True)
+        self.g = cp.Variable(name="g_scaled", nonneg=True)
+        self.h = cp.Variable(name="h_scaled", nonneg=True)
+        self.q = cp.Variable(name="q_scaled", nonneg=True)
+        self.chi3 = cp.Variable(name="chi3_scaled", nonneg=True)
         self.s3 = cp.Variable(name="sigma3")
+        self.e = cp.Variable(name="beta_T_minus_1")  # r T zeta - 1 = beta T - 1, parameter-free for DPP
         zeta, g, h, q, chi3, s3 = self.zeta, self.g, self.h, self.q, self.chi3, self.s3
-        tau1 = (P["k1"] + P["Tk1sq_2"] * zeta - P["Tk1_2"] * h - P["Tk1_2"] * cp.quad_over_lin(zeta, g)
-                - 0.5 * cp.quad_over_lin(P["rT"] * zeta - 1, q))
+        self.k1 = _pos("k1")
+        tau1 = (self.k1 + P["a47"] * zeta - P["b47"] * h - P["c47"] * cp.quad_over_lin(zeta, g)
+                - P["d47"] * cp.quad_over_lin(self.e, q))
         self.r_minus = cp.Parameter(name="two_c_m_minus_2r")  # 2c/m - 2r (may be negative)
         constraints = [
-            P["k3"] - P["T_2"] * zeta >= P["margin"],                         # (44)
-            P["T_2"] * zeta - P["Tk1_2"] * cp.quad_over_lin(zeta, h) >= P["margin"],  # (45)
-            P["T_2"] * zeta - P["Tk1_2"] * g - 0.5 * q >= P["margin"],        # (46)
+            self.e == P["rT_sz"] * zeta - 1,
+            P["k3"] - P["a44"] * zeta >= P["margin"],                               # (44)
+            P["a44"] * zeta - P["b45"] * cp.quad_over_lin(zeta, h) >= P["margin"],  # (45)
+            P["a44"] * zeta - P["b46"] * g - P["c46"] * q >= P["margin"],           # (46)
             s3 >= P["margin"],
-            2 * tau1 >= s3,                                                   # (47) / sigma3
-            P["cap"] >= s3,                                                   # 2 tau4/M, 2 k4/M
-            P["two_r"] - P["two_r_cyC_T"] * chi3 >= s3,                       # 2 tau2/(zeta T)
-            self.r_minus - P["two_r_cy_m"] * cp.inv_pos(chi3) >= s3,          # 2 tau3/(zeta m)
-            zeta <= 1e6, h <= 1e6, g <= 1e6, q <= 1e6, chi3 <= 1e6,
+            2 * tau1 >= s3,                                                         # (47) / sigma3
+            P["cap"] >= s3,                                                         # 2 tau4/M, 2 k4/M
+            P["two_r"] - P["b_tau2"] * chi3 >= s3,                                  # 2 tau2/(zeta T)
+            self.r_minus - P["b_tau3"] * cp.inv_pos(chi3) >= s3,                    # 2 tau3/(zeta m)
+            zeta <= P["box_zeta"], h <= P["box_h"], g <= P["box_g"], q <= P["box_q"],
+            chi3 <= P["box_chi3"],
         ]
         goal: cp.Expression
         if objective == "decay-rate":
             goal = s3
-        else:
+        else:  # zeta sigma3 = S_zeta Z s3: the same maximiser as the geometric mean of (Z, s3)
             goal = cp.geo_mean(cp.hstack([zeta, s3]))
         self.problem = cp.Problem(cp.Maximize(goal), constraints)
 
@@ -330,16 +338,24 @@ class RateProgram:
         p, gg = plant.as_floats(), gains.as_floats()
         C, y, omega = float(cset.poincare(plant)), float(cset.young42), float(cset.varpi_coefficient(plant))
         r = varpi / omega
+        T, k1, k3 = p["T"], gg["k1"], gg["k3"]
+        zbar = 2 * k3 / T
+        sz, sg, sh, sq = zbar, zbar / k1, 2 / T + k1 * zbar, T * zbar
+        sx = T / (p["c"] * y * C) if p["c"] > 0 else 1.0
         values = {
-            "T": p["T"], "k1": gg["k1"], "k3": gg["k3"], "T_2": p["T"] / 2,
-            "Tk1_2": p["T"] * gg["k1"] / 2, "Tk1sq_2": p["T"] * gg["k1"] ** 2 / 2, "rT": r * p["T"],
-            "two_r": 2 * r, "two_r_cyC_T": 2 * r * p["c"] * y * C / p["T"],
-            "two_r_cy_m": 2 * r * p["c"] * y / p["m"],
+            "k3": k3, "a44": T / 2 * sz, "b45": T * k1 / 2 * sz * sz / sh, "b46": T * k1 / 2 * sg,
+            "c46": 0.5 * sq, "a47": T * k1 ** 2 / 2 * sz, "b47": T * k1 / 2 * sh,
+            "c47": T * k1 / 2 * sz * sz / sg, "d47": 0.5 / sq, "rT_sz": r * T * sz,
+            "two_r": 2 * r, "b_tau2": 2 * r * p["c"] * y * C / T * sx,
+            "b_tau3": 2 * r * p["c"] * y / p["m"] / sx,
             "cap": max(0.0, min(2 * (gg["k2"] - 0.5) / p["M"], 2 * gg["k4"] / p["M"])),
             "margin": margin,
+            "box_zeta": 1e6 / sz, "box_g": 1e6 / sg, "box_h": 1e6 / sh, "box_q": 1e6 / sq,
+            "box_chi3": 1e6 / sx,
         }
         for name, par in self.par.items():
             par.value = values[name]
+        self.k1.value = k1
         self.r_minus.value = 2 * p["c"] / p["m"] - 2 * r
         if gg["k2"] <= 0.5:
             return None
@@ -349,11 +365,11 @@ class RateProgram:
         s3 = _val(self.s3)
         if not s3 > 0:
             return None
-        zeta = _val(self.zeta)
-        point = {"zeta": zeta, "beta": r * zeta, "chi1": _val(self.g) / zeta,
-                 "chi2": _val(self.h) / zeta, "chi3": _val(self.chi3)}
-        a = abs(r * zeta * p["T"] - 1)
-        q = _val(self.q)
+        zeta = sz * _val(self.zeta)
+        point = {"zeta": zeta, "beta": r * zeta, "chi1": sg * _val(self.g) / zeta,
+                 "chi2": sh * _val(self.h) / zeta, "chi3": sx * _val(self.chi3)}
+        a = abs(r * zeta * T - 1)
+        q = sq * _val(self.q)
         point["chi4"] = q / a if a > 1e-14 and q > 0 else 1.0
         value = s3 / (1 + varpi) if self.objective == "decay-rate" else zeta * s3
         return value, point
