@@ -79,6 +79,10 @@ GROWTH_FACTOR = 1e6
 GROWTH_RATE_LIMIT = 0.1
 #: relative round-off tolerance of a margin (in units of the terms compared)
 ROUNDOFF = 1e-12
+#: Below this size a margin is lost to underflow, not computed: the squares that make up H
+#: (31) underflow to 0 for quantities under sqrt(tiny) ~ 1.5e-154, so a check such as (60),
+#: |p| <= sqrt(2 s H/(zeta sigma1 T)), can "fail" by ~1e-206 for a field of size 1e-206.
+UNDERFLOW = float(np.sqrt(np.finfo(float).tiny))
 
 #: the checks that need the auxiliary point (Lyapunov constants)
 LYAPUNOV_CHECKS = ("(36) lower", "(36) upper", "(54)", "(55)", "(56)", "(56) barrier", "(60)", "(61)")
@@ -390,7 +394,7 @@ def _worst(t: Array, margin: Array, scale: Array, error: Array | None = None
 def _verdict(margin: float, scale: float, error: float) -> str:
     if not math.isfinite(margin):
         return VIOLATED
-    return HOLDS if margin >= -ROUNDOFF * max(scale, 1e-300) else VIOLATED
+    return HOLDS if margin >= -ROUNDOFF * max(scale, 1e-300) - UNDERFLOW else VIOLATED
 
 
 def _series_check(name: str, statement: str, t: Array, margin: Array, scale: Array, *,

@@ -54,6 +54,12 @@ def test_strategies_keep_their_guarantees(case: Case) -> None:
 #: sign of x'.  With dt and dz halved the violation does not survive (numerical artefact).
 SHRUNK_54 = Case.from_vector((0.0, 0.0, 0.0, 0.0, 0.0, 0.390625, 0.65625, 0.015625, 0.7109375, 0.0, 1.0, 0.0,
                               1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.5, 0.0, 0.0, 0.0))
+#: found by hypothesis (shrunk): everything zero but ub(0) = 2.1e-204 and a constant d weight.  The
+#: field then stays of size ~1e-206, whose squares underflow, so H = 0 and (60) "failed" by -1.95e-206
+#: at every resolution.  A margin below validate.UNDERFLOW (sqrt of the smallest normal float) is
+#: lost to underflow and is not a violation.
+SHRUNK_60_UNDERFLOW = Case.from_vector((0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+                                        0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 2.116435993625391e-204))
 PROVED = ("(54)", "(55)", "(56)", "(61)", "(60)", "(36) lower", "(36) upper")
 
 
@@ -88,6 +94,7 @@ def test_checks_on_drawn_trajectories(case: Case) -> None:
 @settings(max_examples=12)
 @given(case_strategy())
 @example(case=SHRUNK_54)
+@example(case=SHRUNK_60_UNDERFLOW)
 def test_no_counterexample_to_the_proved_inequalities(case: Case) -> None:
     """A violation of (54)-(56), (60) or (61) is refined (dt, dz halved) and must not survive.
 
