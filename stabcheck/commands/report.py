@@ -12,7 +12,7 @@ from typing import Any
 EXAMPLES = """\
 examples:
   python -m stabcheck report --out docs/            the full report (docs/feasibility-report.md)
-  python -m stabcheck report --out /tmp/r --quick   every section, short horizons and few samples
+  python -m stabcheck report --out quick-report --quick   every section, short horizons, few samples
 """
 
 
