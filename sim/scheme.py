@@ -146,6 +146,32 @@ def _source(src_space: NDArray[np.float64], src_time: NDArray[np.float64], i: in
 
 
 @njit(cache=True)
+def _scheme_coefficients(m: float, c: float, T: float, M: float, dz: float, dt: float) -> tuple:
+    """The constants of one step, shared by :func:`advance` and :func:`advance_block`.
+
+    Interior update p+ = a_side (p_{i+1} + p_{i-1}) + a_mid p_i - a_prev p-_i (+ dt^2 f_i inv_int);
+    tip update with the lumped mass M + m dz/2 and damping c dz/2 (see the module docstring).
+    """
+    mass_tip = M + 0.5 * m * dz
+    damp_tip = 0.5 * c * dz
+    dt2 = dt * dt
+    inv_dz = 1.0 / dz
+    inv_dz2 = inv_dz * inv_dz
+    inv_2dz = 0.5 * inv_dz
+    inv_2dt = 0.5 / dt
+    inv_m = 1.0 / m
+    inv_mass_tip = 1.0 / mass_tip
+    inv_int = 1.0 / (m + 0.5 * c * dt)
+    a_side = dt2 * T * inv_dz2 * inv_int
+    a_mid = (2.0 * m - 2.0 * dt2 * T * inv_dz2) * inv_int
+    a_prev = (m - 0.5 * c * dt) * inv_int
+    inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
+    coef_tip = mass_tip - 0.5 * damp_tip * dt
+    return (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
+            a_side, a_mid, a_prev, inv_tip, coef_tip)
+
+
+@njit(cache=True)
 def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
             k_start: int, k_stop: int, final: bool,
             plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
@@ -175,23 +201,9 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
     B = consts[6]
     uM = consts[5]
     n = p_curr.shape[0] - 1
-    mass_tip = M + 0.5 * m * dz
-    damp_tip = 0.5 * c * dz
-    dt2 = dt * dt
-    inv_dz = 1.0 / dz
-    inv_dz2 = inv_dz * inv_dz
-    inv_2dz = 0.5 * inv_dz
-    inv_2dt = 0.5 / dt
-    inv_m = 1.0 / m
-    inv_mass_tip = 1.0 / mass_tip
-    inv_int = 1.0 / (m + 0.5 * c * dt)
-    # interior update p+ = a_side (p_{i+1} + p_{i-1}) + a_mid p_i - a_prev p-_i  (+ dt^2 f_i inv_int)
-    a_side = dt2 * T * inv_dz2 * inv_int
-    a_mid = (2.0 * m - 2.0 * dt2 * T * inv_dz2) * inv_int
-    a_prev = (m - 0.5 * c * dt) * inv_int
+    (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
+     a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
     src_coef = dt2 * inv_int
-    inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
-    coef_tip = mass_tip - 0.5 * damp_tip * dt
     has_src = src_space.shape[0] > 0
     # work buffers: three rotating levels, two velocity and two record buffers
     w0 = scratch[0:n + 1]
@@ -400,21 +412,8 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
     uM = consts[5]
     n = W.shape[1] - 1
     K = W.shape[2]
-    mass_tip = M + 0.5 * m * dz
-    damp_tip = 0.5 * c * dz
-    dt2 = dt * dt
-    inv_dz = 1.0 / dz
-    inv_dz2 = inv_dz * inv_dz
-    inv_2dz = 0.5 * inv_dz
-    inv_2dt = 0.5 / dt
-    inv_m = 1.0 / m
-    inv_mass_tip = 1.0 / mass_tip
-    inv_int = 1.0 / (m + 0.5 * c * dt)
-    a_side = dt2 * T * inv_dz2 * inv_int
-    a_mid = (2.0 * m - 2.0 * dt2 * T * inv_dz2) * inv_int
-    a_prev = (m - 0.5 * c * dt) * inv_int
-    inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
-    coef_tip = mass_tip - 0.5 * damp_tip * dt
+    (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
+     a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
     ia = rot[0]
     ib = rot[1]
     ic = rot[2]
