@@ -20,10 +20,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stabcheck.certify import certify
-from stabcheck.conditions import PAPER
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design
-from stabcheck.search import FeasibilityProgram, feasibility_program
+from stabcheck.search.certify import certify
+from stabcheck.model.conditions import PAPER
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.search.programs import FeasibilityProgram, feasibility_program
 
 
 def timed(fn, repeat: int = 5) -> float:

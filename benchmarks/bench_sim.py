@@ -32,7 +32,7 @@ import numba
 import sim
 from sim.run import _initial_state, _prepare
 from sim.scheme import run_numpy_reference
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 STEPS = 200_000
 TAME = {"omega_x": 1e-6}

@@ -2,7 +2,7 @@
 
 Run ``python benchmarks/bench_validate.py [COUNT]`` (default 200 cases, the ``ci``
 profile's draw).  Both paths simulate with the compiled step of :mod:`sim` and
-validate every trajectory with :func:`stabcheck.validate.validate_trajectory`; the
+validate every trajectory with :func:`stabcheck.validation.validate.validate_trajectory`; the
 speed is printed as a ratio against the one-by-one path measured in the same run.
 """
 
@@ -14,9 +14,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stabcheck.params import PRESETS, Design
-from stabcheck.strategies import draw_cases
-from stabcheck.validate import RunSettings, choose_point, simulate_case, validate_many, validate_trajectory
+from stabcheck.model.params import PRESETS, Design
+from stabcheck.validation.cases import draw_cases
+from stabcheck.validation.validate import RunSettings, choose_point, simulate_case, validate_many, validate_trajectory
 
 
 def main(count: int = 200) -> None:

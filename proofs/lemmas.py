@@ -192,7 +192,7 @@ def wirtinger_step() -> ProofStep:
 
 
 def pi_lower_step(pi_lower: Fraction) -> ProofStep:
-    """The rational PI_LOWER of stabcheck.conditions is below pi, so 4s^2/PI_LOWER^2 >= 4s^2/pi^2."""
+    """The rational PI_LOWER of stabcheck.model.conditions is below pi, so 4s^2/PI_LOWER^2 >= 4s^2/pi^2."""
     below = bool(sp.Rational(pi_lower.numerator, pi_lower.denominator) < sp.pi)
     return ProofStep(
         "PI_LOWER", f"PI_LOWER = {pi_lower} < pi", Status.VERIFIED if below else Status.ERROR,

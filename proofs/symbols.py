@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import sympy as sp
 
+from stabcheck.model import control_law
+
 # --- parameters (all positive) ---------------------------------------------------
 s, c, m, T, M, B, uM = sp.symbols("s c m T M B u_M", positive=True)
 kappa, k1, k2, k3, k4, omega_x = sp.symbols("kappa kappa1 kappa2 kappa3 kappa4 omega_x", positive=True)
@@ -52,20 +54,18 @@ Y1, Y2, PP, PD = sp.symbols("Y1 Y2 Pprime_s Pdotprime_s", real=True)   # y1, y2,
 
 
 def gamma1_of(Y1_: sp.Expr, P_: sp.Expr) -> sp.Expr:
-    """(12): gamma1 = -kappa1 v1 - (B^2 - v1^2) p'(s, t)."""
-    return -k1 * Y1_ - (B ** 2 - Y1_ ** 2) * P_
+    """(12): gamma1 = -kappa1 v1 - (B^2 - v1^2) p'(s, t) (from :mod:`stabcheck.model.control_law`)."""
+    return control_law.gamma1(Y1_, P_, k1=k1, B=B)
 
 
 def gamma1_dot_of(Y1_: sp.Expr, Y2_: sp.Expr, P_: sp.Expr, PD_: sp.Expr) -> sp.Expr:
     """d/dt of (12) along the trajectory: -kappa1 y2 + 2 y1 y2 p' - (B^2 - y1^2) pdot'."""
-    return -k1 * Y2_ + 2 * Y1_ * Y2_ * P_ - (B ** 2 - Y1_ ** 2) * PD_
+    return control_law.gamma1_dot(Y1_, Y2_, P_, PD_, k1=k1, B=B)
 
 
 def gamma2_of(Y1_: sp.Expr, Y2_: sp.Expr, P_: sp.Expr, PD_: sp.Expr) -> sp.Expr:
     """(16): gamma2 = -kappa2 v2 - kappa3 v2/(B^2-v1^2) - v1/(B^2-v1^2) + T p'(s,t) + M gamma1dot."""
-    v2_ = Y2_ - gamma1_of(Y1_, P_)
-    q = B ** 2 - Y1_ ** 2
-    return (-k2 * v2_ - k3 * v2_ / q - Y1_ / q + T * P_ + M * gamma1_dot_of(Y1_, Y2_, P_, PD_))
+    return control_law.gamma2(Y1_, Y2_, P_, PD_, k1=k1, k2=k2, k3=k3, B=B, T=T, M=M)
 
 
 # --- scalars for the inequalities ---------------------------------------------------

@@ -27,7 +27,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from stabcheck.params import Gains, Plant
+from stabcheck.model.params import Gains, Plant
 
 from .grid import Grid
 from .monitors import compute_monitors

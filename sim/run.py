@@ -27,7 +27,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from stabcheck.params import Gains, Plant
+from stabcheck.model.params import Gains, Plant
 
 from .control import ControllerConstants, saturation
 from .grid import Grid
@@ -272,7 +272,7 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
     Parameters
     ----------
     plant, gains
-        :class:`stabcheck.params.Plant` and :class:`stabcheck.params.Gains` (e.g. the ``paper``
+        :class:`stabcheck.model.params.Plant` and :class:`stabcheck.model.params.Gains` (e.g. the ``paper``
         preset of Section IV).
     free
         u = 0 (the paper's Figures 2 and 4) instead of the control law.

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Gains, Plant
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Gains, Plant
 
 from .monitors import energy_balance
 from .reference import ModalModel, mode_shape, mode_wavenumbers

@@ -18,8 +18,8 @@ from typing import Any
 
 import sympy as sp
 
-from stabcheck import conditions as checker
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, Plant
+from stabcheck.model import conditions as checker
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, Plant
 
 from ..core import SQUARE, Fact, ProofStep, Status, Term, certify, is_zero, square
 from ..symbols import C, T, beta, c, chi1, chi2, chi3, chi4, k1, m, y, zeta

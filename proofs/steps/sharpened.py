@@ -1,6 +1,6 @@
-"""The corrected and sharpened condition sets, checked against :mod:`stabcheck.conditions`.
+"""The corrected and sharpened condition sets, checked against :mod:`stabcheck.model.conditions`.
 
-The checker's modes differ in three coefficients (see ``stabcheck.conditions``):
+The checker's modes differ in three coefficients (see ``stabcheck.model.conditions``):
 the Poincare constant C of int p^2 <= C int p'^2 in (33) and (42), the Young
 factor y of (42) and the coefficient omega of varpi = omega beta/zeta.  This
 module derives each from the audited steps and certifies the steps that use
@@ -14,8 +14,8 @@ from typing import Any
 
 import sympy as sp
 
-from stabcheck import conditions as checker
-from stabcheck.params import Plant
+from stabcheck.model import conditions as checker
+from stabcheck.model.params import Plant
 
 from ..core import Claim, Fact, ProofStep, Status, Term, is_zero
 from ..lemmas import SHARP_POINCARE, pi_lower_step, poincare_term, wirtinger_step, young_integral_term
@@ -104,7 +104,7 @@ def young_family_tightness() -> dict[str, Any]:
 
 
 def checker_matches(plants: tuple[Plant, ...]) -> dict[str, bool]:
-    """Each mode of stabcheck.conditions has the coefficients this audit derives, at every plant."""
+    """Each mode of stabcheck.model.conditions has the coefficients this audit derives, at every plant."""
     out = {}
     for name, cs in checker.CONDITION_SETS.items():
         ok = True
@@ -193,7 +193,7 @@ def steps() -> list[ProofStep]:
                   "coefficients (C, y, omega) and the expressions (44)-(50), varpi compared exactly",
                   f"per mode, (C, y, omega) equal at {len(SAMPLE_PLANTS)} plants (s from 1/2 to 12, m <> T): "
                   f"{matches}; condition expressions on sympy symbols: {expressions}.",
-                  None if ok_data else "stabcheck.conditions and the audit disagree"),
+                  None if ok_data else "stabcheck.model.conditions and the audit disagree"),
         paper_set_range(),
         combined_cross_terms(),
     ]

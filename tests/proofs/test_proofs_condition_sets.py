@@ -1,4 +1,4 @@
-"""The checker's condition sets (stabcheck.conditions) are exactly what the audit derives."""
+"""The checker's condition sets (stabcheck.model.conditions) are exactly what the audit derives."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from proofs.steps.sharpened import checker_conditions_match, derived_coefficients
-from stabcheck.conditions import (CONDITION_SETS, CORRECTED, PAPER, PI_LOWER, SHARPENED, sharp_poincare,
+from stabcheck.model.conditions import (CONDITION_SETS, CORRECTED, PAPER, PI_LOWER, SHARPENED, sharp_poincare,
                                   sharpened_young_weight)
-from stabcheck.params import Plant
+from stabcheck.model.params import Plant
 
 rationals = st.fractions(min_value=Fraction(1, 20), max_value=20, max_denominator=50)
 
@@ -58,13 +58,13 @@ def test_every_omega_is_at_least_the_optimum(plant: Plant) -> None:
 
 
 def test_checker_constants_match_the_audited_steps() -> None:
-    """stabcheck.constants' sigma1, sigma2, sigma3, sigma and (61) are (36), (53), (54), (61) as audited."""
+    """stabcheck.model.constants' sigma1, sigma2, sigma3, sigma and (61) are (36), (53), (54), (61) as audited."""
     import sympy as sp
 
     from proofs import symbols as S
     from proofs.steps.reduction import construct_point, reduced_feasible
-    from stabcheck import constants
-    from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+    from stabcheck.model import constants
+    from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
     cs = SHARPENED
     feasible, best = reduced_feasible(cs, PAPER_PLANT, PAPER_GAINS)

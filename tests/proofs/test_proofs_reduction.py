@@ -8,8 +8,8 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from proofs.steps.reduction import construct_point, margin, paper_verdicts, ratio_R, reduced_feasible
-from stabcheck.conditions import CONDITION_SETS, violated
-from stabcheck.params import Auxiliary, Gains, Plant
+from stabcheck.model.conditions import CONDITION_SETS, violated
+from stabcheck.model.params import Auxiliary, Gains, Plant
 
 rat = lambda lo, hi: st.fractions(min_value=Fraction(lo), max_value=Fraction(hi), max_denominator=40)
 modes = st.sampled_from(sorted(CONDITION_SETS))

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from stabcheck.cli import main
-from stabcheck.report import ReportSettings, build_report
+from stabcheck.report.render import ReportSettings, build_report
 
 
 @pytest.fixture(scope="module")

@@ -9,7 +9,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import numpy as np
 import pytest
 
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 
 @pytest.fixture

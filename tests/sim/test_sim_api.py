@@ -11,7 +11,7 @@ import pytest
 import sim
 from sim.converge import convergence_study
 from sim.monitors import compute_monitors
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 SIM_DIR = Path(sim.__file__).resolve().parent
 

@@ -10,7 +10,7 @@ import pytest
 import sim
 from sim.converge import convergence_study
 from stabcheck.cli import main
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 
 def test_free_string_converges_at_second_order_in_dz() -> None:

@@ -15,7 +15,7 @@ from sim.reference import mode_wavenumbers, natural_frequencies
 from sim.verification import (FrequencyStudy, energy_study, frequency_study, manufactured_study,
                               measured_frequency, modal_crosscheck)
 from sim.scheme import StabilityError, stability_limit
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 UNDAMPED = PAPER_PLANT.replace(c=0, D=0)
 PF = PAPER_PLANT.as_floats()

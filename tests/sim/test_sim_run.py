@@ -15,7 +15,7 @@ from sim.monitors import JSON_KEYS, compute_monitors
 from sim.run import _initial_state, _prepare
 from sim.scheme import SIGNALS, run_numpy_reference
 from sim.trajectory import Trajectory
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 CI = settings(max_examples=15, deadline=None, derandomize=True)
 EXTRA_ARRAYS = ("pdot", "v1", "v2", "v3", "gamma1", "gamma2", "dgamma2_dy2", "eta", "N", "xdot", "epsbar", "d")

@@ -1,6 +1,6 @@
 """Independent re-implementation of the printed conditions, and hypothesis strategies.
 
-Nothing here imports the evaluation code of :mod:`stabcheck.conditions`: the
+Nothing here imports the evaluation code of :mod:`stabcheck.model.conditions`: the
 conditions (44)-(50) and Lemma 3 are written out again from EQUATIONS.md with
 the three mode changes of the module docstring (Poincare constant C, Young
 factor y in (42), coefficient omega of varpi = omega beta / zeta), so a test
@@ -14,13 +14,13 @@ from fractions import Fraction as Fr
 
 from hypothesis import strategies as st
 
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, Plant
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, Plant
 
 PI_LO = Fr(314159265358979, 100000000000000)
 
 
 def mode_coefficients(mode: str, plant: Plant) -> tuple[Fr, Fr, Fr]:
-    """(C, y, omega) of a mode, written out from the docstring of stabcheck.conditions."""
+    """(C, y, omega) of a mode, written out from the docstring of stabcheck.model.conditions."""
     s, m, T = plant.s, plant.m, plant.T
     if mode == "paper":
         return s, Fr(1), m * max(s, Fr(1)) / min(m, T)
@@ -90,8 +90,8 @@ NEAR = st.sampled_from([Fr(-1, 10), Fr(-1, 10 ** 3), Fr(-1, 10 ** 6), Fr(-1, 10 
 @st.composite
 def designs(draw: st.DrawFn, near_boundary: bool | None = None) -> tuple[str, Plant, Gains]:
     """(mode, plant, gains); about half of them with k1 close to the limit 2R of the mode."""
-    from stabcheck.conditions import condition_set
-    from stabcheck.reduction import k1_limit
+    from stabcheck.model.conditions import condition_set
+    from stabcheck.search.reduction import k1_limit
 
     mode, plant, g = draw(MODES3), draw(plants()), draw(gains())
     if near_boundary is None:

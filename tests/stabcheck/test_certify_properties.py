@@ -18,12 +18,12 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from stabcheck.certify import certify, check_point, smallest_infeasible_subsets
-from stabcheck.conditions import condition_set
-from stabcheck.constants import LemmaConstants
-from stabcheck.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
-from stabcheck.reduction import decide
-from stabcheck.search import SolverError, feasibility_program
+from stabcheck.search.certify import certify, check_point, smallest_infeasible_subsets
+from stabcheck.model.conditions import condition_set
+from stabcheck.model.constants import LemmaConstants
+from stabcheck.model.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
+from stabcheck.search.reduction import decide
+from stabcheck.search.programs import SolverError, feasibility_program
 
 from _sc_independent import designs, printed, printed_ok
 

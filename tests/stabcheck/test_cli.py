@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from stabcheck.cli import main
-from stabcheck.params import ParameterError, load_toml, resolve_design
+from stabcheck.model.params import ParameterError, load_toml, resolve_design
 
 CONTRACT = {"mode": str, "verdict": str, "min_slack": float, "slacks": dict, "point": dict,
             "constants": (dict, type(None)), "infeasible_subset": list}
@@ -189,9 +189,9 @@ def test_infeasible_edge_designs(capsys, assignments, subset):
 
 
 def test_remedy_k2():
-    from stabcheck.certify import remedy
-    from stabcheck.conditions import condition_set
-    from stabcheck.params import PAPER_GAINS, PAPER_PLANT
+    from stabcheck.search.certify import remedy
+    from stabcheck.model.conditions import condition_set
+    from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
     fix = remedy(condition_set("paper"), PAPER_PLANT, PAPER_GAINS.replace(k1="1.5", k2="0.5"), ("(50)",))
     assert fix is not None and fix.gain == "k2"
     lo = min(a for a, _ in fix.feasible_intervals)
@@ -203,9 +203,9 @@ def test_remedy_k2():
 @given(mode=st.sampled_from(["paper", "corrected", "sharpened"]),
        k1=st.integers(50, 5000).map(lambda n: Fr(n, 1000)), s=st.integers(200, 4000).map(lambda n: Fr(n, 1000)))
 def test_cli_verdict_equals_the_elimination(capsys, mode, k1, s):
-    from stabcheck.conditions import condition_set
-    from stabcheck.params import PAPER_GAINS, PAPER_PLANT
-    from stabcheck.reduction import decide
+    from stabcheck.model.conditions import condition_set
+    from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
+    from stabcheck.search.reduction import decide
     code, out, err = run(capsys, "--gains", "paper", "--mode", mode, "--set", f"k1={k1}", "--set", f"s={s}",
                          "--json")
     data = json.loads(out)

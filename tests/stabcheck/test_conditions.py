@@ -9,10 +9,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from stabcheck.conditions import (BY_NAME, CONDITION_NAMES, CONDITIONS, PI_LOWER, condition_set,
+from stabcheck.model.conditions import (BY_NAME, CONDITION_NAMES, CONDITIONS, PI_LOWER, condition_set,
                                   sharp_poincare, sharpened_young_weight, slacks, violated)
-from stabcheck.constants import LemmaConstants, sigma3_terms
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary
+from stabcheck.model.constants import LemmaConstants, sigma3_terms
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary
 
 from _sc_independent import MODES3, aux_points, gains, mode_coefficients, plants, printed
 

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from stabcheck.conditions import CONDITIONS, condition_set
-from stabcheck.params import (PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, ParameterError, parse_assignment, rational_entry, to_fraction)
+from stabcheck.model.conditions import CONDITIONS, condition_set
+from stabcheck.model.params import (PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, ParameterError, parse_assignment, rational_entry, to_fraction)
 
 from _sc_independent import MODES3, aux_points, gains, plants
 

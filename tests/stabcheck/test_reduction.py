@@ -11,12 +11,12 @@ import pytest
 from hypothesis import event, example, given
 from hypothesis import strategies as st
 
-from stabcheck.certify import (check_point, feasible_point, irreducible_subset,
+from stabcheck.search.certify import (check_point, feasible_point, irreducible_subset,
                                smallest_infeasible_subsets)
-from stabcheck.conditions import CONDITION_NAMES, CONDITIONS, condition_set
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Plant
-from stabcheck.reduction import decide, k1_limit
-from stabcheck.search import feasibility_program
+from stabcheck.model.conditions import CONDITION_NAMES, CONDITIONS, condition_set
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Plant
+from stabcheck.search.reduction import decide, k1_limit
+from stabcheck.search.programs import feasibility_program
 
 from _sc_independent import designs, printed_ok
 
@@ -213,8 +213,8 @@ def test_no_random_point_where_the_reduction_says_infeasible(mode, k1):
 def test_exact_verdict_against_sampling(design):
     """Where the elimination says infeasible, no sampled point satisfies all conditions exactly;
     where it says feasible, the search (with the elimination's witness as fallback) constructs one."""
-    from stabcheck.certify import certify
-    from stabcheck.params import Design
+    from stabcheck.search.certify import certify
+    from stabcheck.model.params import Design
     mode, plant, g = design
     cs = condition_set(mode)
     if decide(cs, plant, g).feasible:
@@ -274,7 +274,7 @@ def test_larger_k3_never_hurts(design, factor):
 def test_witness_from_the_elimination(design):
     """reduction.witness builds an exactly valid point whenever the elimination says feasible,
     and its tau1 does not exceed the elimination's supremum max G / (2 w)."""
-    from stabcheck.reduction import witness
+    from stabcheck.search.reduction import witness
     mode, plant, g = design
     cs = condition_set(mode)
     red = decide(cs, plant, g)
@@ -290,7 +290,7 @@ def test_witness_from_the_elimination(design):
 
 
 def test_remedy_on_the_paper_gains():
-    from stabcheck.certify import remedy
+    from stabcheck.search.certify import remedy
     cs = condition_set("paper")
     fix = remedy(cs, P, G, IIS)
     assert fix is not None and fix.gain == "k1"

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from scipy.optimize import differential_evolution, minimize
 
-from stabcheck.certify import certify
-from stabcheck.conditions import CONDITION_NAMES, CONDITIONS, condition_set
-from stabcheck.constants import sigma, ultimate_coefficient
-from stabcheck.params import PAPER_GAINS, PAPER_PLANT, Design, Plant
-from stabcheck.reduction import decide
-from stabcheck.search import FeasibilityProgram, RateProgram, feasibility_program, search_varpi
+from stabcheck.search.certify import certify
+from stabcheck.model.conditions import CONDITION_NAMES, CONDITIONS, condition_set
+from stabcheck.model.constants import sigma, ultimate_coefficient
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design, Plant
+from stabcheck.search.reduction import decide
+from stabcheck.search.programs import FeasibilityProgram, RateProgram, feasibility_program, search_varpi
 
 P, G = PAPER_PLANT, PAPER_GAINS
 NAMES = ("zeta", "beta", "chi1", "chi2", "chi3", "chi4")
@@ -75,7 +75,7 @@ def _float_values(cs, plant, g):
 
 
 def _vector_slacks(base, X):
-    """Normalised slacks of stabcheck.conditions at the columns of X (log-parameters, 6 x n).
+    """Normalised slacks of stabcheck.model.conditions at the columns of X (log-parameters, 6 x n).
 
     The condition objects are evaluated on numpy arrays directly; only Lemma 3's raw
     value uses the Python min of two numbers, so it is vectorised here the same way."""
@@ -142,7 +142,7 @@ def _de_objective(cs, plant, g, objective, seed):
         return -sigma(v) if objective == "decay-rate" else ultimate_coefficient(v)
 
     x, f = _de(lambda X: _objective_vec(base, X, objective), scalar, seed, maxiter=300)
-    best = scalar(x)  # stabcheck.constants' own sigma / K at the final point
+    best = scalar(x)  # stabcheck.model.constants' own sigma / K at the final point
     if best >= 1e5:
         return None
     return -best if objective == "decay-rate" else best

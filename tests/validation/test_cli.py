@@ -79,7 +79,7 @@ def test_examples_summary_and_plots(capsys, tmp_path):
     main(["validate", "--gains", "paper", "--mode", "sharpened", "--t-end", "1", "--quiet", "--no-refine",
           "--plot", str(tmp_path)])
     capsys.readouterr()
-    from stabcheck.validation_plots import FIGURES
+    from stabcheck.report.validation_figures import FIGURES
 
     for name in FIGURES:
         assert (tmp_path / name).stat().st_size > 1000

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from stabcheck.conditions import condition_set
-from stabcheck.constants import sigma
-from stabcheck.params import PRESETS, Auxiliary, Design
-from stabcheck.validate import (PointChoice, discounted_integral, lyapunov_functional, time_derivative,
+from stabcheck.model.conditions import condition_set
+from stabcheck.model.constants import sigma
+from stabcheck.model.params import PRESETS, Auxiliary, Design
+from stabcheck.validation.validate import (PointChoice, discounted_integral, lyapunov_functional, time_derivative,
                                 validate_trajectory)
 
 PLANT, GAINS = PRESETS["paper"]
@@ -172,8 +172,8 @@ def test_discounted_integral_exact_for_constant_integrand():
 
 def test_the_two_nussbaum_quadratures_agree_on_a_resolved_run():
     """On a gentle run the u-form and the x-form of the Nussbaum integral agree within their bounds."""
-    from stabcheck.strategies import Case
-    from stabcheck.validate import RunSettings, nussbaum_increments, simulate_case
+    from stabcheck.validation.cases import Case
+    from stabcheck.validation.validate import RunSettings, nussbaum_increments, simulate_case
 
     vector = [0.0] * 24
     vector[5], vector[6] = 0.05, 1.0          # a small initial velocity (ramp), nothing else

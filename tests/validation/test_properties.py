@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 
-from stabcheck.params import PRESETS, Design
-from stabcheck.strategies import Case, case_strategy, cases_strategy, design_strategy, paper_case
-from stabcheck.validate import (LYAPUNOV_CHECKS, RunSettings, choose_point, simulate_case, validate_case,
+from stabcheck.model.params import PRESETS, Design
+from stabcheck.validation.cases import Case, case_strategy, cases_strategy, design_strategy, paper_case
+from stabcheck.validation.validate import (LYAPUNOV_CHECKS, RunSettings, choose_point, simulate_case, validate_case,
                                 validate_many, validate_trajectory)
 
 PLANT, GAINS = PRESETS["paper"]
@@ -153,7 +153,7 @@ def test_the_shrunk_54_violation_is_a_numerical_artefact() -> None:
     assert c.worst_time == pytest.approx(0.0225, abs=1e-3)
     assert c.verdict == "numerical artefact" and c.refined_margin is not None and c.refined_margin > 0
     # without the controller-resolution term the violation is far beyond the quadrature's own bound
-    from stabcheck.validate import nussbaum_increments
+    from stabcheck.validation.validate import nussbaum_increments
 
     traj = simulate_case(DESIGN, SHRUNK_54, RunSettings(t_end=0.1))
     _, bare = nussbaum_increments(traj, resolution=False)

@@ -2,7 +2,7 @@
 
 Each sample gets a certified verdict: the feasibility program (built once,
 re-solved with new parameter values) proposes a point, which is rounded and
-checked exactly; otherwise the exact elimination of :mod:`stabcheck.reduction`
+checked exactly; otherwise the exact elimination of :mod:`stabcheck.search.reduction`
 certifies infeasibility.  The two must agree or :class:`CertificationError` is
 raised.  Between two samples with different verdicts the boundary is located
 by bisection on the exact elimination (a certified decision at every step) to
@@ -18,11 +18,11 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from .certify import DENOMINATORS, CertificationError, check_point
-from .conditions import ConditionSet, condition_set
-from .params import GAIN_FIELDS, PLANT_FIELDS, Gains, ParameterError, Plant, to_fraction
-from .reduction import decide, witness
-from .search import feasibility_program, rationalise
+from stabcheck.search.certify import DENOMINATORS, CertificationError, check_point
+from stabcheck.model.conditions import ConditionSet, condition_set
+from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, ParameterError, Plant, to_fraction
+from stabcheck.search.reduction import decide, witness
+from stabcheck.search.programs import feasibility_program, rationalise
 
 SWEEPABLE = PLANT_FIELDS + GAIN_FIELDS
 

@@ -34,7 +34,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .params import GAIN_FIELDS, PLANT_FIELDS, Gains, Plant
+from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, Plant
 
 __all__ = ["SHAPE_MODES", "VECTOR_NAMES", "VECTOR_BOUNDS", "DEFAULT_MARGIN", "DEFAULT_VELOCITY_SCALE",
            "Shape", "DisturbanceSpec", "Case", "paper_case", "shape_strategy", "velocity_strategy",

@@ -4,7 +4,7 @@ A solver's answer is never the verdict.  The verdict is
 
 * ``feasible``: a rational point (zeta, beta, chi1..chi4) at which every
   condition holds in exact :class:`fractions.Fraction` arithmetic;
-* ``infeasible``: the exact elimination of :mod:`stabcheck.reduction` shows
+* ``infeasible``: the exact elimination of :mod:`stabcheck.search.reduction` shows
   that no point exists.
 
 The two are cross-checked: if the solver's rounded point fails while the
@@ -21,11 +21,12 @@ from fractions import Fraction
 from typing import Any
 from collections.abc import Iterable
 
-from .conditions import CONDITION_NAMES, CONDITIONS, ConditionSet, condition_set, mode_warnings
-from .constants import LemmaConstants, sigma3_terms
-from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
-from .reduction import Reduction, decide, witness
-from .search import SolverError, feasibility_program, rate_program, rationalise, search_varpi
+from stabcheck.model.conditions import (CONDITION_NAMES, CONDITIONS, ConditionSet, PointCheck, check_point,
+                                        condition_set, mode_warnings)
+from stabcheck.model.constants import LemmaConstants, sigma3_terms
+from stabcheck.model.params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
+from stabcheck.search.reduction import Reduction, decide, witness
+from stabcheck.search.programs import SolverError, feasibility_program, rate_program, rationalise, search_varpi
 
 OBJECTIVES = ("feasibility", "decay-rate", "bound")
 DENOMINATORS = (10 ** 6, 10 ** 9, 10 ** 12)
@@ -33,37 +34,6 @@ DENOMINATORS = (10 ** 6, 10 ** 9, 10 ** 12)
 
 class CertificationError(RuntimeError):
     """The solver and the exact elimination disagree: no verdict is issued."""
-
-
-@dataclass(frozen=True)
-class PointCheck:
-    """Every condition evaluated exactly at one rational point."""
-
-    aux: Auxiliary
-    raw: dict[str, Fraction]
-    slacks: dict[str, Fraction]
-    holds: dict[str, bool]
-
-    @property
-    def ok(self) -> bool:
-        return all(self.holds.values())
-
-    @property
-    def min_slack(self) -> Fraction:
-        return min(self.slacks.values())
-
-    def failing(self) -> list[str]:
-        return [n for n, ok in self.holds.items() if not ok]
-
-
-def check_point(cset: ConditionSet, plant: Plant, gains: Gains, aux: Auxiliary,
-                subset: Iterable[str] | None = None) -> PointCheck:
-    """Evaluate the conditions (default: all) exactly at ``aux``."""
-    names = set(CONDITION_NAMES if subset is None else subset)
-    v = cset.values(plant, gains, aux, exact=True)
-    conds = [c for c in CONDITIONS if c.name in names]
-    return PointCheck(aux, {c.name: c.raw(v) for c in conds}, {c.name: c.slack(v) for c in conds},
-                      {c.name: c.holds(v) for c in conds})
 
 
 def _round_and_check(cset: ConditionSet, plant: Plant, gains: Gains, point: dict[str, float],

@@ -44,8 +44,8 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from collections.abc import Iterable
 
-from .conditions import CONDITION_NAMES, ConditionSet
-from .params import Auxiliary, Gains, Plant
+from stabcheck.model.conditions import CONDITION_NAMES, ConditionSet, check_point
+from stabcheck.model.params import Auxiliary, Gains, Plant
 
 Interval = tuple[Fraction, Fraction | None]  # [lo, hi], hi None = unbounded
 
@@ -68,7 +68,7 @@ class Reduction:
             return None if x is None else f"{x.numerator}/{x.denominator}"
 
         return {
-            "method": "exact elimination of zeta, beta, chi1..chi4 (stabcheck.reduction)",
+            "method": "exact elimination of zeta, beta, chi1..chi4 (stabcheck.search.reduction)",
             "feasible": self.feasible,
             "subset": list(self.subset),
             "reason": self.reason,
@@ -191,8 +191,6 @@ def witness(cset: ConditionSet, plant: Plant, gains: Gains) -> Auxiliary | None:
     allow.  delta shrinks until the exact check passes.  This is the fallback
     when a solver's rounded point fails near a feasibility boundary.
     """
-    from .certify import check_point  # local: certify imports this module
-
     red = decide(cset, plant, gains)
     if not red.feasible or red.best_w is None:
         return None

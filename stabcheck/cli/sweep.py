@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..params import ParameterError, resolve_design
-from ..progress import Progress
-from ..sweep import SWEEPABLE, parse_range, sweep_1d, sweep_2d
+from stabcheck.model.params import ParameterError, resolve_design
+from stabcheck.cli.progress import Progress
+from stabcheck.search.sweep import SWEEPABLE, parse_range, sweep_1d, sweep_2d
 
 EXAMPLES = """\
 examples:
@@ -37,7 +37,7 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cli import EXIT_OK, overrides_from, print_json
+    from stabcheck.cli.common import EXIT_OK, overrides_from, print_json
 
     if len(args.param) != len(args.ranges):
         raise ParameterError("give one --range for each --param")
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     if len(args.param) == 1:
         result = sweep_1d(design.plant, design.gains, args.param[0], ranges[0], args.mode, progress)
         if args.plot:
-            from ..plots import plot_sweep_1d
+            from stabcheck.report.figures import plot_sweep_1d
             plot_sweep_1d(result, args.plot)
         if args.json:
             print_json(result.to_dict())
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         result2 = sweep_2d(design.plant, design.gains, (args.param[0], args.param[1]),
                            (ranges[0], ranges[1]), args.mode, progress)
         if args.plot:
-            from ..plots import plot_sweep_2d
+            from stabcheck.report.figures import plot_sweep_2d
             plot_sweep_2d(result2, args.plot)
         if args.json:
             print_json(result2.to_dict())

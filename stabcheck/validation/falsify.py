@@ -1,10 +1,10 @@
 """Falsification: a global search over initial conditions and disturbances for the smallest margin.
 
-The search space is the flat case vector of :mod:`stabcheck.strategies`
-(:data:`~stabcheck.strategies.VECTOR_BOUNDS`, mapped by
-:meth:`~stabcheck.strategies.Case.from_vector`), so a case found here is a case
+The search space is the flat case vector of :mod:`stabcheck.validation.cases`
+(:data:`~stabcheck.validation.cases.VECTOR_BOUNDS`, mapped by
+:meth:`~stabcheck.validation.cases.Case.from_vector`), so a case found here is a case
 hypothesis could draw and vice versa.  The objective is the smallest *relative*
-margin over the checks of :func:`stabcheck.validate.validate_trajectory` that
+margin over the checks of :func:`stabcheck.validation.validate.validate_trajectory` that
 apply (the Lyapunov checks need a valid auxiliary point; |u| <= uM is left out,
 since tanh makes it hold by construction), evaluated without refinement; the
 worst case found is then validated again with refinement, and a replay command
@@ -24,9 +24,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .params import Design
-from .strategies import DEFAULT_MARGIN, DEFAULT_VELOCITY_SCALE, VECTOR_BOUNDS, VECTOR_NAMES, Case
-from .validate import PointChoice, RunSettings, ValidationResult, simulate_case, validate_case, \
+from stabcheck.model.params import Design
+from stabcheck.validation.cases import DEFAULT_MARGIN, DEFAULT_VELOCITY_SCALE, VECTOR_BOUNDS, VECTOR_NAMES, Case
+from stabcheck.validation.validate import PointChoice, RunSettings, ValidationResult, simulate_case, validate_case, \
     validate_trajectory
 
 __all__ = ["OPTIMISERS", "Evaluation", "SearchResult", "case_margin", "falsify", "format_vector"]
@@ -105,7 +105,7 @@ def falsify(design: Design, choice: PointChoice, settings: RunSettings, budget: 
     to the named checks (e.g. ``("(54)",)``).
     """
     if targets:
-        from .validate import EVENT_CHECKS, LYAPUNOV_CHECKS
+        from stabcheck.validation.validate import EVENT_CHECKS, LYAPUNOV_CHECKS
 
         unknown = [t for t in targets if t not in LYAPUNOV_CHECKS + EVENT_CHECKS]
         if unknown:

@@ -28,7 +28,7 @@ What is computed
   (56): H <= H(0) e^{-sigma t} + rho(t)/sigma with rho(t) = rho0 + sigma J(t),
   the rho that (56) defines along this very trajectory.
 * (61): |p(z,t)| <= R(t), R(t)^2 = (2 s/(zeta sigma1 T)) [H(0) + rho(t)/sigma]
-  (``stabcheck.constants.bound61_squared``); R is the signed root when the
+  (``stabcheck.model.constants.bound61_squared``); R is the signed root when the
   bracket is negative, so a negative bracket is a violation.
 
 Every check is a signed margin (>= 0 holds; for each check, the margin is the
@@ -50,9 +50,9 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from .conditions import Values, condition_set, rho0
-from .constants import LemmaConstants, bound61_squared, sigma, sigma1, sigma2, ultimate_coefficient
-from .params import AUX_FIELDS, Auxiliary, Design, Gains, Plant
+from stabcheck.model.conditions import Values, condition_set, rho0
+from stabcheck.model.constants import LemmaConstants, bound61_squared, sigma, sigma1, sigma2, ultimate_coefficient
+from stabcheck.model.params import AUX_FIELDS, Auxiliary, Design, Gains, Plant
 
 __all__ = ["HOLDS", "VIOLATED", "COUNTEREXAMPLE", "ARTEFACT", "UNRESOLVED", "NOT_APPLICABLE", "GROWTH_FACTOR",
            "GROWTH_RATE_LIMIT", "LYAPUNOV_CHECKS", "EVENT_CHECKS", "SEARCH_EXCLUDED", "LyapunovFunctional",
@@ -312,7 +312,7 @@ class PointChoice:
 def choose_point(design: Design, mode: str, point: Mapping[str, Any] | None = None,
                  objective: str = "decay-rate") -> PointChoice:
     """The certified optimum of ``objective`` in ``mode`` (default) or a given point, checked exactly."""
-    from .certify import certify, check_point
+    from stabcheck.search.certify import certify, check_point
 
     cset = condition_set(mode)
     if point:
@@ -700,7 +700,7 @@ class RunSettings:
 
 
 def simulate_case(design: Design, case: Any, settings: RunSettings) -> Any:
-    """One closed-loop run of a :class:`stabcheck.strategies.Case` (the compiled path of :mod:`sim`)."""
+    """One closed-loop run of a :class:`stabcheck.validation.cases.Case` (the compiled path of :mod:`sim`)."""
     from sim import simulate
 
     return simulate(design.plant, design.gains, **case.simulator_inputs(design.plant, design.gains,

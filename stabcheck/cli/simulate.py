@@ -13,8 +13,8 @@ import time
 from typing import Any
 from collections.abc import Callable
 
-from ..cli import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
-from ..params import resolve_design
+from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from stabcheck.model.params import resolve_design
 
 HELP = "simulate the closed loop (or the free string, --free) by finite differences"
 

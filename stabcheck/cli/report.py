@@ -29,8 +29,8 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cli import EXIT_OK
-    from ..report import ReportSettings, write_report
+    from stabcheck.cli.common import EXIT_OK
+    from stabcheck.report.render import ReportSettings, write_report
 
     start = time.monotonic()
     command = "python -m stabcheck report --out " + shlex.quote(str(args.out)) + (" --quick" if args.quick else "")

@@ -12,8 +12,8 @@ import argparse
 from typing import Any
 from collections.abc import Callable
 
-from ..cli import EXIT_FAIL, EXIT_OK, CommandError, print_json
-from .simulate import ProgressBar, add_run_options, design_from, run_kwargs
+from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, print_json
+from stabcheck.cli.simulate import ProgressBar, add_run_options, design_from, run_kwargs
 
 HELP = "convergence study of the closed loop (or the free string) under dt and dz refinement"
 

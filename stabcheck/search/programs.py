@@ -61,8 +61,8 @@ from collections.abc import Iterable
 import cvxpy as cp
 import numpy as np
 
-from .conditions import CONDITION_NAMES, ConditionSet
-from .params import Auxiliary, Gains, ParameterError, Plant
+from stabcheck.model.conditions import CONDITION_NAMES, ConditionSet
+from stabcheck.model.params import Auxiliary, Gains, ParameterError, Plant
 
 SOLVER = cp.CLARABEL
 SOLVER_OPTIONS: dict[str, Any] = {}

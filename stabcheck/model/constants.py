@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
-from .conditions import Values, rho0, tau1, tau2, tau3, tau4, varpi
-from .params import rational_entry
+from stabcheck.model.conditions import Values, rho0, tau1, tau2, tau3, tau4, varpi
+from stabcheck.model.params import rational_entry
 
 
 def phi1(v: Values) -> Any:

@@ -17,11 +17,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from . import __version__
-from .certify import CheckResult, certify
-from .conditions import CONDITIONS, MODES, condition_set
-from .params import PAPER_GAINS, PAPER_PLANT, Design
-from .sweep import sweep_1d, sweep_2d
+from stabcheck import __version__
+from stabcheck.search.certify import CheckResult, certify
+from stabcheck.model.conditions import CONDITIONS, MODES, condition_set
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.search.sweep import sweep_1d, sweep_2d
 
 
 @dataclass(frozen=True)
@@ -137,7 +137,7 @@ def section_verdicts(ctx: Context) -> Section:
     body = (
         "Each verdict is certified: *feasible* comes with a rational point at which every condition holds "
         "in exact arithmetic; *infeasible* with the exact elimination of ζ, β, χ1–χ4 "
-        "(`stabcheck.reduction`), and a smallest infeasible subset whose proper subsets each have an "
+        "(`stabcheck.search.reduction`), and a smallest infeasible subset whose proper subsets each have an "
         "exactly checked point. The minimum slack is the convex program's optimum of the minimum "
         "normalised slack (see [the checker's method](checker.md)).\n\n"
         + _table(["mode", "verdict", "largest min slack", "smallest infeasible subset", "certificate",
@@ -172,7 +172,7 @@ def _mode_detail(mode: str, feas: CheckResult, best: CheckResult | None) -> str:
 
 
 def section_boundaries(ctx: Context) -> Section:
-    from .plots import plot_sweep_1d, plot_sweep_2d
+    from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
 
     s = ctx.settings
     numbers: dict[str, Any] = {}
@@ -240,7 +240,7 @@ def register_section(fn: Callable[[Context], Section]) -> Callable[[Context], Se
 def build_report(settings: ReportSettings, design: Design | None = None,
                  progress: Callable[[str], None] | None = None) -> tuple[str, dict[str, Any]]:
     """Compute every section; return the markdown and the numbers by section title."""
-    from . import report_sections  # noqa: F401  (registers the remaining sections)
+    from stabcheck.report import sections  # noqa: F401  (registers the remaining sections)
 
     design = design or Design(PAPER_PLANT, PAPER_GAINS)
     settings.figures.mkdir(parents=True, exist_ok=True)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .report import Context, Section, _fmt, _table, register_section
+from stabcheck.report.render import Context, Section, _fmt, _table, register_section
 
 SIM_DEFAULTS = "Δz = 0.05, Δt = 1e-4, x(0) = 0, ub(0) = 0, ωx = 1, p(z,0) = 0.1 z, ṗ(z,0) = 0, d = 0.1 sin 2t"
 
@@ -151,7 +151,7 @@ def _cli_json(argv: list[str]) -> tuple[int, dict[str, Any]]:
     import io
     import json
 
-    from .cli import main
+    from stabcheck.cli import main
 
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):

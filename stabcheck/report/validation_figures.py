@@ -1,4 +1,4 @@
-"""Figures of a :class:`stabcheck.validate.ValidationResult` (matplotlib, Agg backend).
+"""Figures of a :class:`stabcheck.validation.validate.ValidationResult` (matplotlib, Agg backend).
 
 Consumes the result object only: max_z |p(z,t)| against the (61) envelope, H(t)
 against (55)/(56), |p(s,t)| against B, and the relative margins over time.

@@ -42,9 +42,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
-from .params import Auxiliary, Gains, Plant
+from stabcheck.model.params import Auxiliary, Gains, Plant
 
 #: A rational lower bound of pi (pi = 3.14159265358979...), so that
 #: 4 s^2 / PI_LOWER^2 is a rational upper bound of the sharp constant 4 s^2 / pi^2.
@@ -296,3 +296,34 @@ def slacks(v: Values) -> dict[str, Any]:
 def violated(v: Values) -> list[str]:
     """Names of the conditions that fail at ``v`` (in the arithmetic of ``v``)."""
     return [c.name for c in CONDITIONS if not c.holds(v)]
+
+
+@dataclass(frozen=True)
+class PointCheck:
+    """Every condition evaluated exactly at one rational point."""
+
+    aux: Auxiliary
+    raw: dict[str, Fraction]
+    slacks: dict[str, Fraction]
+    holds: dict[str, bool]
+
+    @property
+    def ok(self) -> bool:
+        return all(self.holds.values())
+
+    @property
+    def min_slack(self) -> Fraction:
+        return min(self.slacks.values())
+
+    def failing(self) -> list[str]:
+        return [n for n, ok in self.holds.items() if not ok]
+
+
+def check_point(cset: ConditionSet, plant: Plant, gains: Gains, aux: Auxiliary,
+                subset: Iterable[str] | None = None) -> PointCheck:
+    """Evaluate the conditions (default: all) exactly at ``aux``."""
+    names = set(CONDITION_NAMES if subset is None else subset)
+    v = cset.values(plant, gains, aux, exact=True)
+    conds = [c for c in CONDITIONS if c.name in names]
+    return PointCheck(aux, {c.name: c.raw(v) for c in conds}, {c.name: c.slack(v) for c in conds},
+                      {c.name: c.holds(v) for c in conds})

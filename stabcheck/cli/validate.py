@@ -10,7 +10,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from ..params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction
+from stabcheck.model.params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction
 
 EXAMPLES = """\
 examples:
@@ -105,7 +105,7 @@ def _looks_like_vector(text: str) -> bool:
 
 
 def _load_case(text: str, margin: float, velocity_scale: float) -> Any:
-    from ..strategies import Case
+    from stabcheck.validation.cases import Case
 
     data: Any = None
     stripped = text.strip()
@@ -165,10 +165,10 @@ def _replay_prefix(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cli import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
-    from ..progress import Progress
-    from ..strategies import paper_case
-    from ..validate import RunSettings, choose_point, validate_case
+    from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+    from stabcheck.cli.progress import Progress
+    from stabcheck.validation.cases import paper_case
+    from stabcheck.validation.validate import RunSettings, choose_point, validate_case
 
     modes = [x for x in ("search", "examples", "replay") if getattr(args, x) is not None]
     if len(modes) > 1:
@@ -190,7 +190,7 @@ def run(args: argparse.Namespace) -> int:
     prefix = _replay_prefix(args)
 
     if args.search is not None:
-        from ..falsify import falsify
+        from stabcheck.validation.falsify import falsify
 
         progress = Progress("search", enabled=not args.quiet)
         found = falsify(design, choice, settings, args.search, optimiser=args.optimiser, seed=args.seed,
@@ -213,7 +213,7 @@ def run(args: argparse.Namespace) -> int:
                              + (f" --ub0 {args.ub0!r}" if args.ub0 else "")
                              + (" --no-disturbance" if args.no_disturbance else ""))
     if args.plot:
-        from ..validation_plots import plot_validation
+        from stabcheck.report.validation_figures import plot_validation
 
         plot_validation(result, args.plot)
     if args.json:
@@ -224,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_settings(design: Design, settings: Any) -> None:
-    from ..cli import CommandError
+    from stabcheck.cli.common import CommandError
 
     for name in ("t_end", "dt", "dz"):
         value = getattr(settings, name)
@@ -249,7 +249,7 @@ def _fmt(x: Any) -> str:
 
 
 def render(result: Any) -> str:
-    """The human-readable report of a :class:`stabcheck.validate.ValidationResult`."""
+    """The human-readable report of a :class:`stabcheck.validation.validate.ValidationResult`."""
     d = result.design
     ch = result.choice
     run = result.run
@@ -307,12 +307,12 @@ def render(result: Any) -> str:
 
 
 def _run_examples(args: argparse.Namespace, design: Design, choice: Any, settings: Any) -> int:
-    from ..cli import EXIT_FAIL, EXIT_OK, print_json
-    from ..progress import Progress
-    from ..strategies import draw_cases
-    from ..validate import NOT_APPLICABLE, validate_case, validate_many
+    from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, print_json
+    from stabcheck.cli.progress import Progress
+    from stabcheck.validation.cases import draw_cases
+    from stabcheck.validation.validate import NOT_APPLICABLE, validate_case, validate_many
 
-    from ..strategies import Case
+    from stabcheck.validation.cases import Case
     cases = draw_cases(args.examples, args.profile, margin=args.margin, velocity_scale=args.velocity_scale)
     progress = Progress("examples", enabled=not args.quiet)
     results = validate_many(design, choice, cases, settings,

@@ -7,11 +7,11 @@ import sys
 from fractions import Fraction
 from typing import Any
 
-from ..certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
-from ..conditions import CONDITIONS, condition_set, mode_warnings
-from ..constants import LemmaConstants
-from ..params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
-from ..search import SolverError
+from stabcheck.search.certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
+from stabcheck.model.conditions import CONDITIONS, condition_set, mode_warnings
+from stabcheck.model.constants import LemmaConstants
+from stabcheck.model.params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
+from stabcheck.search.programs import SolverError
 
 EXAMPLES = """\
 examples:
@@ -43,7 +43,7 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..cli import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
+    from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
 
     design, aux_values = resolve_design(args.gains, overrides_from(args))
     if aux_values:
@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_given_point(args: argparse.Namespace, design: Any, aux: Auxiliary) -> int:
-    from ..cli import EXIT_FAIL, EXIT_OK, print_json
+    from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, print_json
 
     cset = condition_set(args.mode)
     pc = check_point(cset, design.plant, design.gains, aux)
@@ -137,7 +137,7 @@ def render(result: CheckResult) -> str:
                  + " (rational): " + _point_line(pc.aux))
     lines += ["", _slack_table(pc.slacks, pc.raw, pc.holds), ""]
     lines.append("slacks are normalised: each condition divided by a positive constant of the plant and "
-                 "gains (see stabcheck.conditions); > 0 (>= 0 for >=) means satisfied.")
+                 "gains (see stabcheck.model.conditions); > 0 (>= 0 for >=) means satisfied.")
     lines.append(f"largest achievable minimum slack (convex program, lifted exact reformulation): "
                  f"{result.solver_min_slack:.9g}")
     lines.append("")

@@ -1,1 +1,0 @@
-"""CLI subcommands.  Each module has ``register(subparsers, common)`` and ``run(args) -> int``."""

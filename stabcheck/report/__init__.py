@@ -1,0 +1,1 @@
+"""The feasibility report and the figures: renderers of computed results."""

@@ -1,0 +1,1 @@
+"""Convex programs for the auxiliary parameters, the exact decision, certificates and sweeps."""

@@ -1,0 +1,1 @@
+"""The theorem checked along simulated trajectories: Lyapunov functional, checks, cases, falsification."""
