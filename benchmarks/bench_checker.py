@@ -20,9 +20,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from stabcheck.search.certify import certify
 from stabcheck.model.conditions import PAPER
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.search.certify import certify
 from stabcheck.search.programs import FeasibilityProgram, feasibility_program
 
 

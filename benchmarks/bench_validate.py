@@ -16,7 +16,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from stabcheck.model.params import PRESETS, Design
 from stabcheck.validation.cases import draw_cases
-from stabcheck.validation.validate import RunSettings, choose_point, simulate_case, validate_many, validate_trajectory
+from stabcheck.validation.validate import (
+    RunSettings,
+    choose_point,
+    simulate_case,
+    validate_many,
+    validate_trajectory,
+)
 
 
 def main(count: int = 200) -> None:

@@ -9,8 +9,10 @@ import argparse
 import json
 import sys
 import textwrap
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
+
+from . import audit, errata
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -20,14 +22,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--errata", metavar="FILE", help="write the errata (markdown) to FILE")
     args = parser.parse_args(argv)
     try:
-        from .audit import run_audit, summary
-        from .errata import render
-        steps = run_audit()
+        steps = audit.run_audit()
     except Exception as exc:  # a check that crashes is a failure of the audit, not a finding
         print(f"proofs: a check failed to run: {exc!r}", file=sys.stderr)
         return 2
     if args.errata:
-        Path(args.errata).write_text(render(steps))
+        Path(args.errata).write_text(errata.render(steps))
     if args.json:
         json.dump([s.to_dict() for s in steps], sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -39,7 +39,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for s in steps:
         reason = textwrap.shorten(s.reason, 100, placeholder="...")
         print(f"{s.step:<{width}}  {s.status.value:<8}  {reason}")
-    counts = summary()
+    counts = audit.summary()
     print("\n" + ", ".join(f"{n} {k}" for k, n in counts.items()))
     return 0
 

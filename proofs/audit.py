@@ -9,7 +9,7 @@ import sympy as sp
 
 from . import symbols
 from .core import Claim, ProofStep, Status
-from .lemmas import lemma1_step, lemma2_step, log_bound_step
+from .lemmas import lemma1_printed_claim, lemma1_sharp_claim, lemma1_step, lemma2_step, log_bound_step
 from .steps import conclusion, conditions, derivatives, design, lyapunov, reduction, sharpened
 
 #: the equation numbers the audit must cover
@@ -35,7 +35,6 @@ def inequality_claims() -> dict[str, Claim]:
 
     The numeric spot checks and the mutation tests run over this registry.
     """
-    from .lemmas import lemma1_printed_claim, lemma1_sharp_claim
     out: dict[str, Claim] = {"Lemma 1": lemma1_printed_claim(), "Lemma 1 (sharp)": lemma1_sharp_claim(),
                              "(30)": design.claim_30(), "(41)": derivatives.claim_41(),
                              "(42) corrected": derivatives.claim_42(symbols.s ** 2),

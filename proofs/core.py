@@ -16,10 +16,10 @@ An identity ``lhs = rhs`` is certified when ``lhs - rhs`` simplifies to zero.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
-from collections.abc import Callable, Mapping
 
 import sympy as sp
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import sympy as sp
 
-from .core import (Claim, Fact, ProofStep, SQUARE, Status, Term, is_zero, square)
-from .symbols import Ip, Ip2, s, nu
+from .core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
+from .symbols import Ip, Ip2, integral_square, nu, s
 
 psi1, psi2 = sp.symbols("psi1 psi2", real=True)
 
@@ -62,8 +62,6 @@ def poincare_term(coefficient: sp.Expr, C_: sp.Expr) -> Term:
 
 def young_integral_term(coefficient: sp.Expr, a: sp.Expr, b: sp.Expr) -> Term:
     """``coefficient * int (a p + b pdot)^2``."""
-    from .core import INTEGRAL_SQUARE
-    from .symbols import integral_square
     return Term(coefficient, integral_square(a, b), INTEGRAL_SQUARE)
 
 

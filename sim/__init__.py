@@ -17,9 +17,19 @@ from . import _cache_guard
 _cache_guard.refresh(_Path(__file__).resolve().parent)
 
 from .grid import Grid, GridError  # noqa: E402
-from .run import (DEFAULT_T_END, DEFAULT_UB0, DEFAULT_X0, Disturbance, DistributedLoad,  # noqa: E402
-                  Ensemble, SimulationError, paper_disturbance, paper_initial_deflection, simulate,
-                  simulate_ensemble)
+from .run import (  # noqa: E402
+                  DEFAULT_T_END,
+                  DEFAULT_UB0,
+                  DEFAULT_X0,
+                  DistributedLoad,
+                  Disturbance,
+                  Ensemble,
+                  SimulationError,
+                  paper_disturbance,
+                  paper_initial_deflection,
+                  simulate,
+                  simulate_ensemble,
+)
 from .scheme import StabilityError, stability_limit  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
 

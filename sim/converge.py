@@ -21,9 +21,9 @@ left") can be told apart from trajectories that do not converge pointwise.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 

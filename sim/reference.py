@@ -19,14 +19,18 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+
+from .control import ControllerConstants, control_law
+from .grid import Grid
+from .scheme import model_acceleration
 
 __all__ = ["natural_frequencies", "mode_wavenumbers", "mode_shape", "ModalModel"]
 
@@ -130,9 +134,6 @@ def method_of_lines(plant: Any, gains: Any, *, p0: Callable[[Any], Any], pdot0: 
     time coupling of string, controller and auxiliary states that shares no time stepping with it.
     Returns p(s,t), u, ub, x at ``times``.
     """
-    from .control import ControllerConstants, control_law
-    from .grid import Grid
-    from .scheme import model_acceleration
 
     pf, gf = plant.as_floats(), gains.as_floats()
     grid = Grid(pf["s"], dz)

@@ -20,9 +20,9 @@ d(t) = 0.1 sin(2t), dz = 0.05, dt = 1e-4.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
-from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -31,9 +31,22 @@ from stabcheck.model.params import Gains, Plant
 
 from .control import ControllerConstants, saturation
 from .grid import Grid
-from .scheme import (DIFFERENCE, MODEL, N_SIGNALS, STATUS_BARRIER, STATUS_NONFINITE, STATUS_OK,
-                     advance, advance_blocks, check_stability, initial_previous_level,
-                     model_acceleration, scratch_size)
+from .monitors import compute_monitors
+from .scheme import (
+    DIFFERENCE,
+    MODEL,
+    N_SIGNALS,
+    SIGNALS,
+    STATUS_BARRIER,
+    STATUS_NONFINITE,
+    STATUS_OK,
+    advance,
+    advance_blocks,
+    check_stability,
+    initial_previous_level,
+    model_acceleration,
+    scratch_size,
+)
 from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
 
 __all__ = ["Disturbance", "DistributedLoad", "simulate", "simulate_ensemble", "Ensemble",
@@ -241,7 +254,6 @@ def _stop(status: int, event_level: int, dt: float, t_end: float) -> tuple[str, 
 
 def _trajectory(setup: _Setup, params: dict[str, Any], p_out, v_out, sig_out, step_out, count: int,
                 status: int, event_level: int, tip_now: float) -> Trajectory:
-    from .scheme import SIGNALS
 
     reason, stop_time = _stop(status, event_level, setup.dt, setup.t_end)
     signals = {name: sig_out[:count, j].copy() for j, name in enumerate(SIGNALS)}
@@ -354,7 +366,6 @@ class Ensemble:
 
     def monitors(self) -> list[Any]:
         """:func:`sim.monitors.compute_monitors` of every run."""
-        from .monitors import compute_monitors
 
         return [compute_monitors(tr) for tr in self.trajectories]
 

@@ -25,7 +25,7 @@ from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Gains, Plant
 
 from .monitors import energy_balance
 from .reference import ModalModel, mode_shape, mode_wavenumbers
-from .run import Disturbance, DistributedLoad, simulate
+from .run import DistributedLoad, Disturbance, simulate
 
 __all__ = ["observed_orders", "frequency_study", "FrequencyStudy", "energy_study", "EnergyStudy",
            "manufactured_study", "ManufacturedStudy", "modal_crosscheck", "CrossCheck"]

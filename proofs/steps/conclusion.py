@@ -298,7 +298,8 @@ def theorem_steps() -> list[ProofStep]:
     w = sp.symbols("w", real=True)
     inf_eta = sp.limit(1 / sp.cosh(w) ** 2, w, sp.oo)
     error_ok = cx2["bounded energy"] and cx2["unbounded curvature"]
-    from ..symbols import B as B_, PD, PP, Y1, Y2, gamma2_of
+    from ..symbols import PD, PP, Y1, Y2, gamma2_of
+    from ..symbols import B as B_
     dg_dpd = sp.factor(sp.diff(gamma2_of(Y1, Y2, PP, PD), PD))
     dg_dpd_ok = is_zero(dg_dpd + M * (B_ ** 2 - Y1 ** 2))
     return [

@@ -12,7 +12,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..core import Fact, ProofStep, Status, Term, certify, is_zero
-from ..symbols import (ONE, B, C, Id2, Ip2, Pds, Ps, X, condition_quantities, dd, k4, s, v1, v2, v3, y)
+from ..symbols import ONE, B, C, Id2, Ip2, Pds, Ps, X, condition_quantities, dd, k4, s, v1, v2, v3, y
 from .derivatives import rhs_43
 
 ASSUMPTION1 = Fact("Assumption 1", "|d(t)| <= D", "Assumption 1")

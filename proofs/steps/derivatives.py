@@ -16,8 +16,39 @@ import sympy as sp
 
 from ..core import SQUARE, Claim, ProofStep, Status, Term, is_zero, square
 from ..lemmas import eigenfunction, field_integrals, poincare_term, young_integral_term
-from ..symbols import (ONE, BARRIER, B, Id2, Ip, Ip2, Ipp, Pds, Ps, Q, T, X, beta, c, chi1, chi2, chi3,
-                       chi4, dd, k1, k2, k3, k4, m, s, v1, v2, v3, y, zeta, C)
+from ..symbols import (
+    BARRIER,
+    ONE,
+    B,
+    C,
+    Id2,
+    Ip,
+    Ip2,
+    Ipp,
+    Pds,
+    Ps,
+    Q,
+    T,
+    X,
+    beta,
+    c,
+    chi1,
+    chi2,
+    chi3,
+    chi4,
+    dd,
+    k1,
+    k2,
+    k3,
+    k4,
+    m,
+    s,
+    v1,
+    v2,
+    v3,
+    y,
+    zeta,
+)
 
 _e = sp.symbols("e", nonnegative=True)   # |beta T - 1| in the two sign cases
 _q = B ** 2 - v1 ** 2

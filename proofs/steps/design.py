@@ -9,9 +9,45 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import Claim, ProofStep, SQUARE, Status, Term, is_zero, square
-from ..symbols import (B, M, P, PD, PP, T, X, Y1, Y2, dd, eps, epsbar, eta, g, gamma1_of, gamma2_of, k1, k2, k3, k4, kappa, mu, omega_x, on_trajectory, t,
-                       ub, ubs, uM, uo, v1, v2, v3, y1, y2, d, Ps)
+from ..core import SQUARE, Claim, ProofStep, Status, Term, is_zero, square
+from ..symbols import (
+    PD,
+    PP,
+    Y1,
+    Y2,
+    B,
+    M,
+    P,
+    Ps,
+    T,
+    X,
+    d,
+    dd,
+    eps,
+    epsbar,
+    eta,
+    g,
+    gamma1_of,
+    gamma2_of,
+    k1,
+    k2,
+    k3,
+    k4,
+    kappa,
+    mu,
+    omega_x,
+    on_trajectory,
+    t,
+    ub,
+    ubs,
+    uM,
+    uo,
+    v1,
+    v2,
+    v3,
+    y1,
+    y2,
+)
 
 E = sp.Function("epsilon", real=True)(t)      # the control law epsilon(t) of (18)
 G = sp.Function("gamma2", real=True)(t)       # gamma2 as an unknown signal, for (15)

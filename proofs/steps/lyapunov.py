@@ -15,8 +15,7 @@ from typing import Any
 import sympy as sp
 
 from ..core import INTEGRAL_SQUARE, Claim, Fact, ProofStep, Status, Term, certify
-from ..lemmas import (NONNEGATIVE_H, eigenfunction, field_integrals, poincare_term,
-                      young_integral_term)
+from ..lemmas import NONNEGATIVE_H, eigenfunction, field_integrals, poincare_term, young_integral_term
 from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, m, s, zeta
 
 _a, _b = sp.symbols("a b", nonnegative=True)

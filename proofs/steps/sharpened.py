@@ -118,7 +118,7 @@ def checker_matches(plants: tuple[Plant, ...]) -> dict[str, bool]:
 
 def checker_conditions_match() -> dict[str, bool]:
     """stabcheck's condition expressions (44)-(50), evaluated on sympy symbols, equal the audit's."""
-    from ..symbols import (B, C, M, c, chi1, chi2, chi3, chi4, k1, k2, k3, k4, kappa, omega_x, uM, y)
+    from ..symbols import B, C, M, c, chi1, chi2, chi3, chi4, k1, k2, k3, k4, kappa, omega_x, uM, y
     D = sp.symbols("D", positive=True)
     omega = sp.symbols("omega", positive=True)
     v = checker.Values(s=s, c=c, m=m, T=T, M=M, D=D, kappa=kappa, k1=k1, k2=k2, k3=k3, k4=k4, uM=uM, B=B,

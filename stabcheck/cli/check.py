@@ -7,10 +7,11 @@ import sys
 from fractions import Fraction
 from typing import Any
 
-from stabcheck.search.certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
+from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
 from stabcheck.model.conditions import CONDITIONS, condition_set, mode_warnings
 from stabcheck.model.constants import LemmaConstants
 from stabcheck.model.params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
+from stabcheck.search.certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
 from stabcheck.search.programs import SolverError
 
 EXAMPLES = """\
@@ -43,7 +44,6 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
 
     design, aux_values = resolve_design(args.gains, overrides_from(args))
     if aux_values:
@@ -65,7 +65,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_given_point(args: argparse.Namespace, design: Any, aux: Auxiliary) -> int:
-    from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, print_json
 
     cset = condition_set(args.mode)
     pc = check_point(cset, design.plant, design.gains, aux)

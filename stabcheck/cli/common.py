@@ -12,7 +12,7 @@ import sys
 from typing import Any
 
 from stabcheck.model.conditions import MODES
-from stabcheck.model.params import ParameterError, parse_assignment
+from stabcheck.model.params import parse_assignment
 
 EXIT_OK = 0
 EXIT_FAIL = 1

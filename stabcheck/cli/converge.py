@@ -9,9 +9,11 @@ and whether the result has converged.  Exit status 0 when converged, 1 when not,
 from __future__ import annotations
 
 import argparse
-from typing import Any
 from collections.abc import Callable
+from typing import Any
 
+import sim
+from sim.converge import convergence_study
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, print_json
 from stabcheck.cli.simulate import ProgressBar, add_run_options, design_from, run_kwargs
 
@@ -37,8 +39,6 @@ def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) ->
 
 
 def run(args: argparse.Namespace) -> int:
-    import sim
-    from sim.converge import convergence_study
 
     plant, gains = design_from(args)
     kwargs = run_kwargs(args)

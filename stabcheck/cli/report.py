@@ -9,6 +9,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from stabcheck.cli.common import EXIT_OK
+from stabcheck.report.render import ReportSettings, write_report
+
 EXAMPLES = """\
 examples:
   python -m stabcheck report --out docs/            the full report (docs/feasibility-report.md)
@@ -29,8 +32,6 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stabcheck.cli.common import EXIT_OK
-    from stabcheck.report.render import ReportSettings, write_report
 
     start = time.monotonic()
     command = "python -m stabcheck report --out " + shlex.quote(str(args.out)) + (" --quick" if args.quick else "")

@@ -10,9 +10,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from typing import Any
 from collections.abc import Callable
+from typing import Any
 
+import sim
+from sim.monitors import compute_monitors
+from sim.plots import paper_figures
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
 from stabcheck.model.params import resolve_design
 
@@ -83,7 +86,6 @@ def design_from(args: argparse.Namespace) -> tuple[Any, Any]:
 
 
 def run_kwargs(args: argparse.Namespace) -> dict[str, Any]:
-    import sim
 
     kwargs: dict[str, Any] = {"omega_x": args.omega_x, "x0": args.x0, "ub0": args.ub0, "t_end": args.t_end,
                               "dt": args.dt, "dz": args.dz, "pddot_estimate": args.pddot,
@@ -102,8 +104,6 @@ def run_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    import sim
-    from sim.monitors import compute_monitors
 
     plant, gains = design_from(args)
     kwargs = run_kwargs(args)
@@ -119,7 +119,6 @@ def run(args: argparse.Namespace) -> int:
     if args.save:
         extra["saved"] = str(traj.save_npz(args.save))
     if args.plots:
-        from sim.plots import paper_figures
 
         free_traj = traj if args.free else sim.simulate(plant, gains, free=True, store_every=args.store_every,
                                                         **kwargs)

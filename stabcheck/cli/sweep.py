@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from stabcheck.model.params import ParameterError, resolve_design
+from stabcheck.cli.common import EXIT_OK, overrides_from, print_json
 from stabcheck.cli.progress import Progress
+from stabcheck.model.params import ParameterError, resolve_design
+from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
 from stabcheck.search.sweep import SWEEPABLE, parse_range, sweep_1d, sweep_2d
 
 EXAMPLES = """\
@@ -37,7 +39,6 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stabcheck.cli.common import EXIT_OK, overrides_from, print_json
 
     if len(args.param) != len(args.ranges):
         raise ParameterError("give one --range for each --param")
@@ -51,7 +52,6 @@ def run(args: argparse.Namespace) -> int:
     if len(args.param) == 1:
         result = sweep_1d(design.plant, design.gains, args.param[0], ranges[0], args.mode, progress)
         if args.plot:
-            from stabcheck.report.figures import plot_sweep_1d
             plot_sweep_1d(result, args.plot)
         if args.json:
             print_json(result.to_dict())
@@ -71,7 +71,6 @@ def run(args: argparse.Namespace) -> int:
         result2 = sweep_2d(design.plant, design.gains, (args.param[0], args.param[1]),
                            (ranges[0], ranges[1]), args.mode, progress)
         if args.plot:
-            from stabcheck.report.figures import plot_sweep_2d
             plot_sweep_2d(result2, args.plot)
         if args.json:
             print_json(result2.to_dict())

@@ -10,7 +10,21 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from sim import Grid
+from sim.scheme import check_stability
+from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from stabcheck.cli.progress import Progress
 from stabcheck.model.params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction
+from stabcheck.report.validation_figures import plot_validation
+from stabcheck.validation.cases import Case, draw_cases, paper_case
+from stabcheck.validation.falsify import falsify
+from stabcheck.validation.validate import (
+    NOT_APPLICABLE,
+    RunSettings,
+    choose_point,
+    validate_case,
+    validate_many,
+)
 
 EXAMPLES = """\
 examples:
@@ -105,7 +119,6 @@ def _looks_like_vector(text: str) -> bool:
 
 
 def _load_case(text: str, margin: float, velocity_scale: float) -> Any:
-    from stabcheck.validation.cases import Case
 
     data: Any = None
     stripped = text.strip()
@@ -165,10 +178,6 @@ def _replay_prefix(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
-    from stabcheck.cli.progress import Progress
-    from stabcheck.validation.cases import paper_case
-    from stabcheck.validation.validate import RunSettings, choose_point, validate_case
 
     modes = [x for x in ("search", "examples", "replay") if getattr(args, x) is not None]
     if len(modes) > 1:
@@ -190,7 +199,6 @@ def run(args: argparse.Namespace) -> int:
     prefix = _replay_prefix(args)
 
     if args.search is not None:
-        from stabcheck.validation.falsify import falsify
 
         progress = Progress("search", enabled=not args.quiet)
         found = falsify(design, choice, settings, args.search, optimiser=args.optimiser, seed=args.seed,
@@ -213,7 +221,6 @@ def run(args: argparse.Namespace) -> int:
                              + (f" --ub0 {args.ub0!r}" if args.ub0 else "")
                              + (" --no-disturbance" if args.no_disturbance else ""))
     if args.plot:
-        from stabcheck.report.validation_figures import plot_validation
 
         plot_validation(result, args.plot)
     if args.json:
@@ -224,15 +231,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _check_settings(design: Design, settings: Any) -> None:
-    from stabcheck.cli.common import CommandError
 
     for name in ("t_end", "dt", "dz"):
         value = getattr(settings, name)
         if not (math.isfinite(value) and value > 0):
             raise CommandError(f"--{name.replace('_', '-')} must be a positive number, got {value!r}")
     try:
-        from sim import Grid
-        from sim.scheme import check_stability
 
         pf = design.plant.as_floats()
         check_stability(Grid(pf["s"], settings.dz), pf["m"], pf["T"], pf["M"], settings.dt)
@@ -307,12 +311,7 @@ def render(result: Any) -> str:
 
 
 def _run_examples(args: argparse.Namespace, design: Design, choice: Any, settings: Any) -> int:
-    from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, print_json
-    from stabcheck.cli.progress import Progress
-    from stabcheck.validation.cases import draw_cases
-    from stabcheck.validation.validate import NOT_APPLICABLE, validate_case, validate_many
 
-    from stabcheck.validation.cases import Case
     cases = draw_cases(args.examples, args.profile, margin=args.margin, velocity_scale=args.velocity_scale)
     progress = Progress("examples", enabled=not args.quiet)
     results = validate_many(design, choice, cases, settings,

@@ -39,10 +39,10 @@ allows.  A normalised slack of 1 is the best a condition can do; any value > 0
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
-from collections.abc import Callable, Iterable
 
 from stabcheck.model.params import Auxiliary, Gains, Plant
 

@@ -23,11 +23,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
-from collections.abc import Mapping
 
 Number = int | float | Fraction | str
 

@@ -10,17 +10,17 @@ from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 
 from stabcheck import __version__
-from stabcheck.search.certify import CheckResult, certify
 from stabcheck.model.conditions import CONDITIONS, MODES, condition_set
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.search.certify import CheckResult, certify
 from stabcheck.search.sweep import sweep_1d, sweep_2d
 
 
@@ -240,7 +240,7 @@ def register_section(fn: Callable[[Context], Section]) -> Callable[[Context], Se
 def build_report(settings: ReportSettings, design: Design | None = None,
                  progress: Callable[[str], None] | None = None) -> tuple[str, dict[str, Any]]:
     """Compute every section; return the markdown and the numbers by section title."""
-    from stabcheck.report import sections  # noqa: F401  (registers the remaining sections)
+    from stabcheck.report import sections as _registered  # noqa: F401  (registers the remaining sections)
 
     design = design or Design(PAPER_PLANT, PAPER_GAINS)
     settings.figures.mkdir(parents=True, exist_ok=True)

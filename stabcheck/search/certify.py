@@ -16,17 +16,30 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Any
-from collections.abc import Iterable
 
-from stabcheck.model.conditions import (CONDITION_NAMES, CONDITIONS, ConditionSet, PointCheck, check_point,
-                                        condition_set, mode_warnings)
+from stabcheck.model.conditions import (
+    CONDITION_NAMES,
+    CONDITIONS,
+    ConditionSet,
+    PointCheck,
+    check_point,
+    condition_set,
+    mode_warnings,
+)
 from stabcheck.model.constants import LemmaConstants, sigma3_terms
 from stabcheck.model.params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
+from stabcheck.search.programs import (
+    SolverError,
+    feasibility_program,
+    rate_program,
+    rationalise,
+    search_varpi,
+)
 from stabcheck.search.reduction import Reduction, decide, witness
-from stabcheck.search.programs import SolverError, feasibility_program, rate_program, rationalise, search_varpi
 
 OBJECTIVES = ("feasibility", "decay-rate", "bound")
 DENOMINATORS = (10 ** 6, 10 ** 9, 10 ** 12)

@@ -53,10 +53,10 @@ A solver status other than optimal or infeasible raises :class:`SolverError`;
 from __future__ import annotations
 
 import warnings
+from collections.abc import Iterable
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
-from collections.abc import Iterable
 
 import cvxpy as cp
 import numpy as np

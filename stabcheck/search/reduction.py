@@ -40,9 +40,9 @@ Every number here is a Fraction; nothing is rounded.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
-from collections.abc import Iterable
 
 from stabcheck.model.conditions import CONDITION_NAMES, ConditionSet, check_point
 from stabcheck.model.params import Auxiliary, Gains, Plant

@@ -11,18 +11,18 @@ an absolute tolerance of 1e-6.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
-from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from stabcheck.search.certify import DENOMINATORS, CertificationError, check_point
 from stabcheck.model.conditions import ConditionSet, condition_set
 from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, ParameterError, Plant, to_fraction
-from stabcheck.search.reduction import decide, witness
+from stabcheck.search.certify import DENOMINATORS, CertificationError, check_point
 from stabcheck.search.programs import feasibility_program, rationalise
+from stabcheck.search.reduction import decide, witness
 
 SWEEPABLE = PLANT_FIELDS + GAIN_FIELDS
 

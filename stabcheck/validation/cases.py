@@ -26,13 +26,15 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from fractions import Fraction
 from typing import Any
-from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+
+from sim import Disturbance
 
 from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, Plant
 
@@ -175,6 +177,7 @@ _SPEC: tuple[tuple[str, float, float], ...] = (
     ("x0", -2 * math.pi, 2 * math.pi),
     ("ub0", -1.0, 1.0),
 )
+
 VECTOR_NAMES: tuple[str, ...] = tuple(n for n, _, _ in _SPEC)
 #: (lower, upper) of every vector entry; d_step_time is a fraction of t_end, ub0 a multiple of uM
 VECTOR_BOUNDS: tuple[tuple[float, float], ...] = tuple((lo, hi) for _, lo, hi in _SPEC)
@@ -285,7 +288,6 @@ class Case:
 
     def simulator_inputs(self, plant: Plant, gains: Gains, t_end: float) -> dict[str, Any]:
         """Keyword arguments for :func:`sim.simulate`: p0, pdot0, disturbance, x0, ub0."""
-        from sim import Disturbance
 
         return {"p0": self.initial_deflection(plant, gains), "pdot0": self.initial_velocity(plant),
                 "disturbance": Disturbance(self.disturbance_function(plant, t_end), float(plant.D),

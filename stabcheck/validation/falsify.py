@@ -18,16 +18,30 @@ package, or plain uniform random sampling (a baseline).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
-from collections.abc import Callable
 
 import numpy as np
 
 from stabcheck.model.params import Design
-from stabcheck.validation.cases import DEFAULT_MARGIN, DEFAULT_VELOCITY_SCALE, VECTOR_BOUNDS, VECTOR_NAMES, Case
-from stabcheck.validation.validate import PointChoice, RunSettings, ValidationResult, simulate_case, validate_case, \
-    validate_trajectory
+from stabcheck.validation.cases import (
+    DEFAULT_MARGIN,
+    DEFAULT_VELOCITY_SCALE,
+    VECTOR_BOUNDS,
+    VECTOR_NAMES,
+    Case,
+)
+from stabcheck.validation.validate import (
+    EVENT_CHECKS,
+    LYAPUNOV_CHECKS,
+    PointChoice,
+    RunSettings,
+    ValidationResult,
+    simulate_case,
+    validate_case,
+    validate_trajectory,
+)
 
 __all__ = ["OPTIMISERS", "Evaluation", "SearchResult", "case_margin", "falsify", "format_vector"]
 
@@ -105,7 +119,6 @@ def falsify(design: Design, choice: PointChoice, settings: RunSettings, budget: 
     to the named checks (e.g. ``("(54)",)``).
     """
     if targets:
-        from stabcheck.validation.validate import EVENT_CHECKS, LYAPUNOV_CHECKS
 
         unknown = [t for t in targets if t not in LYAPUNOV_CHECKS + EVENT_CHECKS]
         if unknown:

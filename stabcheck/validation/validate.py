@@ -43,16 +43,26 @@ survives refinement (dt and dz halved); otherwise it is a *numerical artefact*
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
-from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
+from sim import simulate, simulate_ensemble
+from sim.converge import convergence_study
 from stabcheck.model.conditions import Values, condition_set, rho0
-from stabcheck.model.constants import LemmaConstants, bound61_squared, sigma, sigma1, sigma2, ultimate_coefficient
+from stabcheck.model.constants import (
+    LemmaConstants,
+    bound61_squared,
+    sigma,
+    sigma1,
+    sigma2,
+    ultimate_coefficient,
+)
 from stabcheck.model.params import AUX_FIELDS, Auxiliary, Design, Gains, Plant
+from stabcheck.search.certify import certify, check_point
 
 __all__ = ["HOLDS", "VIOLATED", "COUNTEREXAMPLE", "ARTEFACT", "UNRESOLVED", "NOT_APPLICABLE", "GROWTH_FACTOR",
            "GROWTH_RATE_LIMIT", "LYAPUNOV_CHECKS", "EVENT_CHECKS", "SEARCH_EXCLUDED", "LyapunovFunctional",
@@ -312,7 +322,6 @@ class PointChoice:
 def choose_point(design: Design, mode: str, point: Mapping[str, Any] | None = None,
                  objective: str = "decay-rate") -> PointChoice:
     """The certified optimum of ``objective`` in ``mode`` (default) or a given point, checked exactly."""
-    from stabcheck.search.certify import certify, check_point
 
     cset = condition_set(mode)
     if point:
@@ -701,7 +710,6 @@ class RunSettings:
 
 def simulate_case(design: Design, case: Any, settings: RunSettings) -> Any:
     """One closed-loop run of a :class:`stabcheck.validation.cases.Case` (the compiled path of :mod:`sim`)."""
-    from sim import simulate
 
     return simulate(design.plant, design.gains, **case.simulator_inputs(design.plant, design.gains,
                                                                          settings.t_end),
@@ -710,7 +718,6 @@ def simulate_case(design: Design, case: Any, settings: RunSettings) -> Any:
 
 def simulate_cases(design: Design, cases: Sequence[Any], settings: RunSettings) -> list[Any]:
     """Many cases of one design at once (:func:`sim.simulate_ensemble`, threads over runs)."""
-    from sim import simulate_ensemble
 
     inputs = [c.simulator_inputs(design.plant, design.gains, settings.t_end) for c in cases]
     kw = settings.simulator_kwargs()
@@ -813,7 +820,6 @@ def convergence_evidence(design: Design, case: Any, settings: RunSettings) -> di
 
     Evidence beside the verdict: whether the trajectory itself converges under refinement.
     """
-    from sim.converge import convergence_study
 
     inputs = case.simulator_inputs(design.plant, design.gains, settings.t_end)
     interval = settings.dt * settings.store_every

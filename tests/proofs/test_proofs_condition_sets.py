@@ -9,8 +9,15 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from proofs.steps.sharpened import checker_conditions_match, derived_coefficients
-from stabcheck.model.conditions import (CONDITION_SETS, CORRECTED, PAPER, PI_LOWER, SHARPENED, sharp_poincare,
-                                  sharpened_young_weight)
+from stabcheck.model.conditions import (
+    CONDITION_SETS,
+    CORRECTED,
+    PAPER,
+    PI_LOWER,
+    SHARPENED,
+    sharp_poincare,
+    sharpened_young_weight,
+)
 from stabcheck.model.params import Plant
 
 rationals = st.fractions(min_value=Fraction(1, 20), max_value=20, max_denominator=50)

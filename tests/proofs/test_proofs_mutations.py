@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import pytest
 import sympy as sp
 
@@ -60,7 +59,7 @@ def test_s_for_s_squared_breaks_the_check(name: str) -> None:
 
 def test_named_mutations_fail_numerically_too() -> None:
     """Beyond the certificate: the mutated bound is actually violated at some point."""
-    from proofs.symbols import dd, Ip2, Id2, Ipp, beta, c, chi3, m, T, v1, Ps, X, v2, v3, g, k1, k2, k3, k4, B
+    from proofs.symbols import B, Id2, Ip2, Ipp, Ps, T, X, beta, c, chi3, dd, g, k1, k2, k3, k4, m, v1, v2, v3
     # (30) with +d^2 replaced by -d^2: fails at d != 0, everything else 0
     mutated = design.claim_30().replace_rhs(design.claim_30().rhs - 2 * dd ** 2)
     point = {dd: 1, v1: 0, Ps: 0, X: 0, v2: 1, v3: 0, g: 0, k1: 1, k2: 1, k3: 1, k4: 1, B: 1}

@@ -7,7 +7,6 @@ import math
 
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
-
 from proofs_helpers import coefficient, field_values, positive
 
 lengths = st.floats(0.05, 30, allow_nan=False)

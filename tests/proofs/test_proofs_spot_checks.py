@@ -7,16 +7,16 @@ certificate assumes (so the check is of the implication the step claims).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 from typing import Any
-from collections.abc import Callable
 
 import pytest
 import sympy as sp
 from hypothesis import assume, given
 from hypothesis import strategies as st
-
 from proofs_helpers import FILTERING, draw_values
+
 from proofs.audit import inequality_claims
 from proofs.core import Claim
 

@@ -11,7 +11,14 @@ from hypothesis import strategies as st
 
 from sim import symbolic
 from sim._gamma2 import gamma2_and_partials
-from sim.control import CONTROL_OUTPUTS, ControllerConstants, control_law, nussbaum, saturation, saturation_slope
+from sim.control import (
+    CONTROL_OUTPUTS,
+    ControllerConstants,
+    control_law,
+    nussbaum,
+    saturation,
+    saturation_slope,
+)
 
 CI = settings(max_examples=60, deadline=None, derandomize=True)
 CONSTS = ControllerConstants(kappa=8.0, k1=3.0, k2=1.0, k3=6.5, k4=6.5, uM=0.25, B=0.12, omega_x=1.0, T=5.0, M=2.0)

@@ -12,9 +12,15 @@ from hypothesis import strategies as st
 import sim
 from sim.monitors import energy_balance
 from sim.reference import mode_wavenumbers, natural_frequencies
-from sim.verification import (FrequencyStudy, energy_study, frequency_study, manufactured_study,
-                              measured_frequency, modal_crosscheck)
 from sim.scheme import StabilityError, stability_limit
+from sim.verification import (
+    FrequencyStudy,
+    energy_study,
+    frequency_study,
+    manufactured_study,
+    measured_frequency,
+    modal_crosscheck,
+)
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 UNDAMPED = PAPER_PLANT.replace(c=0, D=0)

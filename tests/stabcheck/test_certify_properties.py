@@ -15,17 +15,16 @@ from __future__ import annotations
 from fractions import Fraction as Fr
 
 import numpy as np
+from _sc_independent import designs, printed, printed_ok
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from stabcheck.search.certify import certify, check_point, smallest_infeasible_subsets
 from stabcheck.model.conditions import condition_set
 from stabcheck.model.constants import LemmaConstants
 from stabcheck.model.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
-from stabcheck.search.reduction import decide
+from stabcheck.search.certify import certify, check_point, smallest_infeasible_subsets
 from stabcheck.search.programs import SolverError, feasibility_program
-
-from _sc_independent import designs, printed, printed_ok
+from stabcheck.search.reduction import decide
 
 
 @given(designs())

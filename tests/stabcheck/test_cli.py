@@ -189,9 +189,9 @@ def test_infeasible_edge_designs(capsys, assignments, subset):
 
 
 def test_remedy_k2():
-    from stabcheck.search.certify import remedy
     from stabcheck.model.conditions import condition_set
     from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
+    from stabcheck.search.certify import remedy
     fix = remedy(condition_set("paper"), PAPER_PLANT, PAPER_GAINS.replace(k1="1.5", k2="0.5"), ("(50)",))
     assert fix is not None and fix.gain == "k2"
     lo = min(a for a, _ in fix.feasible_intervals)

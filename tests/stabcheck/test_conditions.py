@@ -6,15 +6,23 @@ import math
 from fractions import Fraction as Fr
 
 import pytest
+from _sc_independent import MODES3, aux_points, gains, mode_coefficients, plants, printed
 from hypothesis import given
 from hypothesis import strategies as st
 
-from stabcheck.model.conditions import (BY_NAME, CONDITION_NAMES, CONDITIONS, PI_LOWER, condition_set,
-                                  sharp_poincare, sharpened_young_weight, slacks, violated)
+from stabcheck.model.conditions import (
+    BY_NAME,
+    CONDITION_NAMES,
+    CONDITIONS,
+    PI_LOWER,
+    condition_set,
+    sharp_poincare,
+    sharpened_young_weight,
+    slacks,
+    violated,
+)
 from stabcheck.model.constants import LemmaConstants, sigma3_terms
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary
-
-from _sc_independent import MODES3, aux_points, gains, mode_coefficients, plants, printed
 
 P, G = PAPER_PLANT, PAPER_GAINS
 # a point with beta T = 1 exactly (so |beta T - 1| = 0)

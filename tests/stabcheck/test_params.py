@@ -5,13 +5,21 @@ from __future__ import annotations
 from fractions import Fraction as Fr
 
 import pytest
+from _sc_independent import MODES3, aux_points, gains, plants
 from hypothesis import given
 from hypothesis import strategies as st
 
 from stabcheck.model.conditions import CONDITIONS, condition_set
-from stabcheck.model.params import (PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, ParameterError, parse_assignment, rational_entry, to_fraction)
-
-from _sc_independent import MODES3, aux_points, gains, plants
+from stabcheck.model.params import (
+    PAPER_GAINS,
+    PAPER_PLANT,
+    Auxiliary,
+    Gains,
+    ParameterError,
+    parse_assignment,
+    rational_entry,
+    to_fraction,
+)
 
 
 def test_decimal_inputs_are_exact():

@@ -8,17 +8,20 @@ from fractions import Fraction as Fr
 
 import numpy as np
 import pytest
+from _sc_independent import designs, printed_ok
 from hypothesis import event, example, given
 from hypothesis import strategies as st
 
-from stabcheck.search.certify import (check_point, feasible_point, irreducible_subset,
-                               smallest_infeasible_subsets)
 from stabcheck.model.conditions import CONDITION_NAMES, CONDITIONS, condition_set
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Plant
-from stabcheck.search.reduction import decide, k1_limit
+from stabcheck.search.certify import (
+    check_point,
+    feasible_point,
+    irreducible_subset,
+    smallest_infeasible_subsets,
+)
 from stabcheck.search.programs import feasibility_program
-
-from _sc_independent import designs, printed_ok
+from stabcheck.search.reduction import decide, k1_limit
 
 P, G = PAPER_PLANT, PAPER_GAINS
 IIS = ("(45)", "(46)", "(47)", "lemma3")
@@ -213,8 +216,8 @@ def test_no_random_point_where_the_reduction_says_infeasible(mode, k1):
 def test_exact_verdict_against_sampling(design):
     """Where the elimination says infeasible, no sampled point satisfies all conditions exactly;
     where it says feasible, the search (with the elimination's witness as fallback) constructs one."""
-    from stabcheck.search.certify import certify
     from stabcheck.model.params import Design
+    from stabcheck.search.certify import certify
     mode, plant, g = design
     cs = condition_set(mode)
     if decide(cs, plant, g).feasible:

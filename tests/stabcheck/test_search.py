@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from scipy.optimize import differential_evolution, minimize
 
-from stabcheck.search.certify import certify
 from stabcheck.model.conditions import CONDITION_NAMES, CONDITIONS, condition_set
 from stabcheck.model.constants import sigma, ultimate_coefficient
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design, Plant
-from stabcheck.search.reduction import decide
+from stabcheck.search.certify import certify
 from stabcheck.search.programs import FeasibilityProgram, RateProgram, feasibility_program, search_varpi
+from stabcheck.search.reduction import decide
 
 P, G = PAPER_PLANT, PAPER_GAINS
 NAMES = ("zeta", "beta", "chi1", "chi2", "chi3", "chi4")

@@ -10,8 +10,13 @@ import pytest
 from stabcheck.model.conditions import condition_set
 from stabcheck.model.constants import sigma
 from stabcheck.model.params import PRESETS, Auxiliary, Design
-from stabcheck.validation.validate import (PointChoice, discounted_integral, lyapunov_functional, time_derivative,
-                                validate_trajectory)
+from stabcheck.validation.validate import (
+    PointChoice,
+    discounted_integral,
+    lyapunov_functional,
+    time_derivative,
+    validate_trajectory,
+)
 
 PLANT, GAINS = PRESETS["paper"]
 AUX = Auxiliary(zeta="0.12", beta="0.2", chi1="1/3", chi2=3, chi3=40, chi4="0.32")

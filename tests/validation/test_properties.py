@@ -23,8 +23,15 @@ from hypothesis import HealthCheck, example, given, settings
 
 from stabcheck.model.params import PRESETS, Design
 from stabcheck.validation.cases import Case, case_strategy, cases_strategy, design_strategy, paper_case
-from stabcheck.validation.validate import (LYAPUNOV_CHECKS, RunSettings, choose_point, simulate_case, validate_case,
-                                validate_many, validate_trajectory)
+from stabcheck.validation.validate import (
+    LYAPUNOV_CHECKS,
+    RunSettings,
+    choose_point,
+    simulate_case,
+    validate_case,
+    validate_many,
+    validate_trajectory,
+)
 
 PLANT, GAINS = PRESETS["paper"]
 DESIGN = Design(PLANT, GAINS)
