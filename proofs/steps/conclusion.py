@@ -13,6 +13,7 @@ from typing import Any
 
 import sympy as sp
 
+from .. import symbols as sym
 from ..core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
 from ..lemmas import LEMMA2_POINTWISE, LOG_BOUND, NONNEGATIVE_H, cosh_facts_ok
 from ..symbols import Hb_of, Id2, Ip2, L, M, Pds, Ps, Q, T, X, dd, k4, m, s, v1, v2, v3, zeta
@@ -298,10 +299,8 @@ def theorem_steps() -> list[ProofStep]:
     w = sp.symbols("w", real=True)
     inf_eta = sp.limit(1 / sp.cosh(w) ** 2, w, sp.oo)
     error_ok = cx2["bounded energy"] and cx2["unbounded curvature"]
-    from ..symbols import PD, PP, Y1, Y2, gamma2_of
-    from ..symbols import B as B_
-    dg_dpd = sp.factor(sp.diff(gamma2_of(Y1, Y2, PP, PD), PD))
-    dg_dpd_ok = is_zero(dg_dpd + M * (B_ ** 2 - Y1 ** 2))
+    dg_dpd = sp.factor(sp.diff(sym.gamma2_of(sym.Y1, sym.Y2, sym.PP, sym.PD), sym.PD))
+    dg_dpd_ok = is_zero(dg_dpd + M * (sym.B ** 2 - sym.Y1 ** 2))
     return [
         ProofStep(
             "Theorem 1", "under (4), (12), (16), (18), (23) and (44)-(51): the input is bounded and p(z,t) is "

@@ -17,7 +17,8 @@ import sympy as sp
 from stabcheck.model import conditions as checker
 from stabcheck.model.params import Plant
 
-from ..core import Claim, Fact, ProofStep, Status, Term, is_zero
+from .. import symbols as sym
+from ..core import SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
 from ..lemmas import SHARP_POINCARE, pi_lower_step, poincare_term, wirtinger_step, young_integral_term
 from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, condition_quantities, m, nu, s, zeta
 from . import derivatives, lyapunov
@@ -88,9 +89,7 @@ def young_family_tightness() -> dict[str, Any]:
     (y/chi3) int pdot^2)) is maximal at lam = chi3 sqrt(C/K), where it equals sqrt(K)/(2 y sqrt(C)).
     Only y^2 C matters; the sharpened set attains the least admissible value y^2 C = K/4 (up to PI_LOWER).
     """
-    from ..symbols import C as C_sym
-    from ..symbols import chi3
-    from ..symbols import y as y_sym
+    C_sym, chi3, y_sym = sym.C, sym.chi3, sym.y
     lam = sp.symbols("lam", positive=True)
     K = SHARP_POINCARE
     Ip_ = s / 2
@@ -118,7 +117,8 @@ def checker_matches(plants: tuple[Plant, ...]) -> dict[str, bool]:
 
 def checker_conditions_match() -> dict[str, bool]:
     """stabcheck's condition expressions (44)-(50), evaluated on sympy symbols, equal the audit's."""
-    from ..symbols import B, C, M, c, chi1, chi2, chi3, chi4, k1, k2, k3, k4, kappa, omega_x, uM, y
+    B, C, M, c, chi1, chi2, chi3, chi4 = sym.B, sym.C, sym.M, sym.c, sym.chi1, sym.chi2, sym.chi3, sym.chi4
+    k1, k2, k3, k4, kappa, omega_x, uM, y = sym.k1, sym.k2, sym.k3, sym.k4, sym.kappa, sym.omega_x, sym.uM, sym.y
     D = sp.symbols("D", positive=True)
     omega = sp.symbols("omega", positive=True)
     v = checker.Values(s=s, c=c, m=m, T=T, M=M, D=D, kappa=kappa, k1=k1, k2=k2, k3=k3, k4=k4, uM=uM, B=B,
@@ -208,8 +208,7 @@ def combined_cross_terms() -> ProofStep:
     (alpha, alpha') = (k1 w/(2 chi1) + a/(2 chi4), k1 w chi1/2 + a chi4/2) has 4 alpha alpha' >= (k1 w + a)^2 >= b^2,
     so chi = b/(2 alpha) gives coefficients (alpha, b^2/(4 alpha)) <= (alpha, alpha').
     """
-    from ..core import SQUARE, square
-    from ..symbols import Ps, Q, chi1, chi4, k1, v1
+    Ps, Q, chi1, chi4, k1, v1 = sym.Ps, sym.Q, sym.chi1, sym.chi4, sym.k1, sym.v1
     w, a, chi = sp.symbols("w a chi", positive=True)
     b = sp.symbols("b", nonnegative=True)
     alpha = k1 * w / (2 * chi1) + a / (2 * chi4)

@@ -8,10 +8,10 @@ test can compare them with the JSON output of the individual commands.
 
 from __future__ import annotations
 
+import json
 import platform
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,81 +20,11 @@ import numpy as np
 from stabcheck import __version__
 from stabcheck.model.conditions import CONDITIONS, MODES, condition_set
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.report import sections as more
+from stabcheck.report.base import Context, ReportSettings, Section, _fmt, _table
+from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
 from stabcheck.search.certify import CheckResult, certify
 from stabcheck.search.sweep import sweep_1d, sweep_2d
-
-
-@dataclass(frozen=True)
-class ReportSettings:
-    """What the run computes: ``quick`` shortens horizons and samples, never drops a section."""
-
-    out: Path
-    quick: bool = False
-    command: str = "python -m stabcheck report --out docs/"
-
-    @property
-    def figures(self) -> Path:
-        return self.out / "figures"
-
-    # sizes
-    @property
-    def k1_samples(self) -> int:
-        return 25 if self.quick else 100
-
-    @property
-    def map_shape(self) -> tuple[int, int]:
-        return (12, 8) if self.quick else (60, 40)
-
-    @property
-    def t_end(self) -> float:
-        return 2.0 if self.quick else 20.0
-
-    @property
-    def search_evaluations(self) -> int:
-        return 6 if self.quick else 60
-
-    @property
-    def examples(self) -> int:
-        return 3 if self.quick else 50
-
-
-@dataclass
-class Section:
-    title: str
-    body: str
-    numbers: dict[str, Any] = field(default_factory=dict)
-    figures: list[str] = field(default_factory=list)
-
-
-@dataclass
-class Context:
-    settings: ReportSettings
-    design: Design
-    progress: Callable[[str], None]
-    results: dict[str, Any] = field(default_factory=dict)
-
-
-def _fmt(x: Any, digits: int = 6) -> str:
-    if x is None:
-        return "—"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    try:
-        return f"{float(x):.{digits}g}"
-    except (TypeError, ValueError):
-        return str(x)
-
-
-def _cell(value: Any) -> str:
-    """A markdown table cell: pipes escaped (once), no line breaks."""
-    return str(value).replace("\\|", "|").replace("|", "\\|").replace("\n", " ")
-
-
-def _table(header: list[str], rows: list[list[Any]]) -> str:
-    lines = ["| " + " | ".join(_cell(h) for h in header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
-
 
 # --- sections -------------------------------------------------------------------------
 
@@ -172,8 +102,6 @@ def _mode_detail(mode: str, feas: CheckResult, best: CheckResult | None) -> str:
 
 
 def section_boundaries(ctx: Context) -> Section:
-    from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
-
     s = ctx.settings
     numbers: dict[str, Any] = {}
     parts: list[str] = []
@@ -228,20 +156,15 @@ def section_boundaries(ctx: Context) -> Section:
     return Section("Feasibility boundaries", body, numbers, figures)
 
 
-SECTIONS: list[Callable[[Context], Section]] = [section_design, section_verdicts, section_boundaries]
-
-
-def register_section(fn: Callable[[Context], Section]) -> Callable[[Context], Section]:
-    """Add a section (used by the simulation, proof and validation sections)."""
-    SECTIONS.append(fn)
-    return fn
+#: The report's sections, in order.  Each computes its results and renders them.
+SECTIONS: tuple[Callable[[Context], Section], ...] = (
+    section_design, section_verdicts, section_boundaries, more.section_proofs, more.section_simulation,
+    more.section_sensitivity, more.section_convergence, more.section_validation, more.section_claims)
 
 
 def build_report(settings: ReportSettings, design: Design | None = None,
                  progress: Callable[[str], None] | None = None) -> tuple[str, dict[str, Any]]:
     """Compute every section; return the markdown and the numbers by section title."""
-    from stabcheck.report import sections as _registered  # noqa: F401  (registers the remaining sections)
-
     design = design or Design(PAPER_PLANT, PAPER_GAINS)
     settings.figures.mkdir(parents=True, exist_ok=True)
     ctx = Context(settings, design, progress or (lambda msg: None))
@@ -285,7 +208,5 @@ def write_report(settings: ReportSettings, progress: Callable[[str], None] | Non
     settings.out.mkdir(parents=True, exist_ok=True)
     path = settings.out / "feasibility-report.md"
     path.write_text(text)
-    import json
-
     (settings.figures / "report-numbers.json").write_text(json.dumps(numbers, indent=1, default=float))
     return path

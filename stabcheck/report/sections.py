@@ -1,14 +1,19 @@
 """Report sections that draw on the proof audit, the simulator and the validation.
 
-Importing this module registers the sections with :mod:`stabcheck.report`, in
-report order, after the checker's own sections.
+:data:`stabcheck.report.render.SECTIONS` lists them in report order, after the
+checker's own sections.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from stabcheck.report.render import Context, Section, _fmt, _table, register_section
+import proofs
+import sim
+from sim.converge import convergence_study
+from sim.monitors import compute_monitors
+from sim.plots import paper_figures
+from stabcheck.report.base import Context, Section, _fmt, _table
 
 SIM_DEFAULTS = "Δz = 0.05, Δt = 1e-4, x(0) = 0, ub(0) = 0, ωx = 1, p(z,0) = 0.1 z, ṗ(z,0) = 0, d = 0.1 sin 2t"
 
@@ -23,9 +28,7 @@ MONITOR_HEADER = ["run", "max |p(s,t)|", "first breach of B [s]", "max |u|", "ma
                   "x range", "sign changes of u", "time saturated", "horizon reached"]
 
 
-@register_section
 def section_proofs(ctx: Context) -> Section:
-    import proofs
 
     ctx.progress("proof audit (sympy)")
     steps = proofs.run_audit()
@@ -44,11 +47,7 @@ def section_proofs(ctx: Context) -> Section:
                                          "status": {r.step: r.status.value for r in steps}})
 
 
-@register_section
 def section_simulation(ctx: Context) -> Section:
-    import sim
-    from sim.monitors import compute_monitors
-    from sim.plots import paper_figures
 
     s = ctx.settings
     plant, gains = ctx.design.plant, ctx.design.gains
@@ -90,10 +89,7 @@ def section_simulation(ctx: Context) -> Section:
                    {"free": m_free, "controlled": m_ctrl, "t_end": s.t_end, "initial_control": first}, names)
 
 
-@register_section
 def section_sensitivity(ctx: Context) -> Section:
-    import sim
-    from sim.monitors import compute_monitors
 
     s = ctx.settings
     plant, gains = ctx.design.plant, ctx.design.gains
@@ -119,9 +115,7 @@ def section_sensitivity(ctx: Context) -> Section:
     return Section("Sensitivity to what the paper leaves unstated", body, numbers)
 
 
-@register_section
 def section_convergence(ctx: Context) -> Section:
-    from sim.converge import convergence_study
 
     s = ctx.settings
     plant, gains = ctx.design.plant, ctx.design.gains
@@ -151,6 +145,9 @@ def _cli_json(argv: list[str]) -> tuple[int, dict[str, Any]]:
     import io
     import json
 
+
+    # Deferred, and the one upward import left: the validation section still reads the validate
+    # command's JSON (tests/architecture/test_layers.py lists it as the known exception).
     from stabcheck.cli import main
 
     buffer = io.StringIO()
@@ -165,7 +162,6 @@ def _checks_table(result: dict[str, Any]) -> str:
     return _table(["check", "margin (> 0: holds)", "worst time [s]", "verdict"], rows)
 
 
-@register_section
 def section_validation(ctx: Context) -> Section:
     s = ctx.settings
     horizon = ["--t-end", f"{s.t_end:g}", "--quiet"]
@@ -234,7 +230,6 @@ def _short_json(obj: Any, limit: int = 3000) -> str:
     return text if len(text) <= limit else text[:limit] + "\n..."
 
 
-@register_section
 def section_claims(ctx: Context) -> Section:
     """The closing table: each claim of the paper, what this package finds, and the evidence."""
     r = ctx.results
