@@ -12,11 +12,13 @@ import sys
 from typing import Any
 
 from stabcheck.model.conditions import MODES
-from stabcheck.model.params import parse_assignment
+from stabcheck.model.params import ParameterError, parse_assignment
 
 EXIT_OK = 0
 EXIT_FAIL = 1
 EXIT_ERROR = 2
+#: Ctrl-C (the shell's convention: 128 + SIGINT)
+EXIT_INTERRUPTED = 130
 
 
 class CommandError(Exception):
@@ -40,14 +42,18 @@ def common_parser(with_mode: bool = True) -> argparse.ArgumentParser:
     out = common.add_argument_group("output")
     out.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     out.add_argument("--quiet", action="store_true", help="no progress display")
+    out.add_argument("--debug", action="store_true",
+                     help="on an unexpected error, print the Python traceback (for a bug report)")
     return common
 
 
 def overrides_from(args: argparse.Namespace) -> dict[str, str]:
-    """Parse the repeated ``--set NAME=VALUE`` options (later ones win)."""
+    """Parse the repeated ``--set NAME=VALUE`` options; setting one name twice is an error."""
     result: dict[str, str] = {}
     for text in args.overrides:
         name, value = parse_assignment(text)
+        if name in result:
+            raise ParameterError(f"--set {name} is given twice ({result[name]!r} and {value!r}); give it once")
         result[name] = value
     return result
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from stabcheck.cli.common import EXIT_OK
+from stabcheck.files import check_output_dir
 from stabcheck.report.render import ReportSettings, write_report
 
 EXAMPLES = """\
@@ -32,7 +33,7 @@ def register(sub: Any, common_parser: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-
+    check_output_dir(args.out, "--out")
     start = time.monotonic()
     command = "python -m stabcheck report --out " + shlex.quote(str(args.out)) + (" --quick" if args.quick else "")
 

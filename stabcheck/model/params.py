@@ -36,12 +36,18 @@ class ParameterError(ValueError):
     """A parameter is missing, unknown, malformed or out of its allowed range."""
 
 
+#: Largest magnitude of an exponent accepted in a decimal string ("1e100000" is refused before
+#: Python builds a 100000-digit integer).
+_MAX_EXPONENT = 400
+
+
 def to_fraction(name: str, value: Any) -> Fraction:
     """Convert ``value`` to an exact Fraction, or raise ParameterError naming ``name``.
 
     Floats go through ``repr`` so that 0.12 becomes 3/25 (the decimal the user
     typed), not the nearest binary double.  Strings accept "3", "0.12", "3/25",
-    "1e-3".  NaN, infinities and booleans are rejected.
+    "1e-3".  NaN, infinities, booleans and numbers beyond the float range
+    (``"1e100000"``) are rejected.
     """
     if isinstance(value, bool):
         raise ParameterError(f"{name}: expected a number, got a boolean {value!r}")
@@ -55,6 +61,9 @@ def to_fraction(name: str, value: Any) -> Fraction:
         return Fraction(repr(value))
     if isinstance(value, str):
         text = value.strip()
+        mantissa, _, exponent = text.lower().partition("e")
+        if exponent.lstrip("+-").isdigit() and abs(int(exponent)) > _MAX_EXPONENT:
+            raise ParameterError(f"{name}: {value!r} is beyond the range of a float")
         try:
             result = Fraction(text)
         except (ValueError, ZeroDivisionError):
@@ -69,20 +78,56 @@ def to_fraction(name: str, value: Any) -> Fraction:
     raise ParameterError(f"{name}: expected a number, got {type(value).__name__} {value!r}")
 
 
+#: Every plant and gain parameter lies in [SMALLEST, LARGEST] (or is 0 where 0 is allowed): finite,
+#: and far enough from the float limits that the products the conditions and the simulator form
+#: (squares, quotients of a few parameters) neither overflow nor underflow.
+SMALLEST = Fraction(1, 10 ** 9)
+LARGEST = Fraction(10 ** 9)
+
+
 @dataclass(frozen=True)
 class _Range:
+    """x > 0 (or >= 0 when zero is allowed) and, unless x = 0, lower_magnitude <= x <= upper."""
+
     lower: Fraction
     lower_open: bool
+    lower_magnitude: Fraction | None = None
+    upper: Fraction | None = None
 
     def contains(self, x: Fraction) -> bool:
-        return x > self.lower if self.lower_open else x >= self.lower
+        if not (x > self.lower if self.lower_open else x >= self.lower):
+            return False
+        if x == 0:
+            return True
+        if self.lower_magnitude is not None and x < self.lower_magnitude:
+            return False
+        return self.upper is None or x <= self.upper
 
     def describe(self) -> str:
-        return f"{'>' if self.lower_open else '>='} {self.lower}"
+        sign = f"{'>' if self.lower_open else '>='} {self.lower}"
+        if self.upper is None and self.lower_magnitude is None:
+            return sign
+        low = "" if self.lower_magnitude is None else f"{float(self.lower_magnitude):g}"
+        high = "" if self.upper is None else f"{float(self.upper):g}"
+        zero = "0, or " if not self.lower_open else ""
+        return f"{sign} ({zero}between {low or '0'} and {high or 'oo'})"
 
 
 POSITIVE = _Range(Fraction(0), True)
 NONNEGATIVE = _Range(Fraction(0), False)
+#: the range of a physical parameter or gain
+BOUNDED_POSITIVE = _Range(Fraction(0), True, SMALLEST, LARGEST)
+BOUNDED_NONNEGATIVE = _Range(Fraction(0), False, SMALLEST, LARGEST)
+#: omega_x: the report studies values down to 1e-12
+NUSSBAUM_RATE = _Range(Fraction(0), True, Fraction(1, 10 ** 15), LARGEST)
+
+
+def _float_text(value: Fraction) -> str:
+    """``float(value)`` for a message, without overflowing."""
+    try:
+        return f"{float(value):g}"
+    except OverflowError:
+        return "beyond the float range"
 
 
 def _field(doc: str, allowed: _Range = POSITIVE) -> Any:
@@ -107,8 +152,9 @@ class _Validated:
             value = _field_fraction(f, getattr(self, f.name))
             allowed: _Range = f.metadata["range"]
             if not allowed.contains(value):
+                shown = f"{value} ({_float_text(value)})" if len(str(value)) <= 40 else f"~{_float_text(value)}"
                 raise ParameterError(
-                    f"{f.name} = {value} ({float(value):g}) is out of range: "
+                    f"{f.name} = {shown} is out of range: "
                     f"{f.metadata['doc']} must be {allowed.describe()}"
                 )
             object.__setattr__(self, f.name, value)
@@ -139,26 +185,26 @@ def rational_entry(value: Fraction) -> dict[str, str | float]:
 class Plant(_Validated):
     """The string with tip mass, model (1)-(3), and Assumption 1's bound D."""
 
-    s: Fraction = _field("string length s [m]")
-    c: Fraction = _field("viscous damping c [N s/m^2]", NONNEGATIVE)
-    m: Fraction = _field("mass per unit length m [kg/m]")
-    T: Fraction = _field("tension T [N]")
-    M: Fraction = _field("tip mass M [kg]")
-    D: Fraction = _field("disturbance bound D in |d(t)| <= D [N]", NONNEGATIVE)
+    s: Fraction = _field("string length s [m]", BOUNDED_POSITIVE)
+    c: Fraction = _field("viscous damping c [N s/m^2]", BOUNDED_NONNEGATIVE)
+    m: Fraction = _field("mass per unit length m [kg/m]", BOUNDED_POSITIVE)
+    T: Fraction = _field("tension T [N]", BOUNDED_POSITIVE)
+    M: Fraction = _field("tip mass M [kg]", BOUNDED_POSITIVE)
+    D: Fraction = _field("disturbance bound D in |d(t)| <= D [N]", BOUNDED_NONNEGATIVE)
 
 
 @dataclass(frozen=True)
 class Gains(_Validated):
     """Design gains: kappa (18), k1 (12), k2, k3 (16), k4 (23), uM (4), B, omega_x (25)."""
 
-    kappa: Fraction = _field("auxiliary-system gain kappa in (18)")
-    k1: Fraction = _field("gain kappa1 in (12)")
-    k2: Fraction = _field("gain kappa2 in (16)")
-    k3: Fraction = _field("gain kappa3 in (16)")
-    k4: Fraction = _field("gain kappa4 in (23)")
-    uM: Fraction = _field("saturation level uM in (4)")
-    B: Fraction = _field("output constraint B in |p(s,t)| < B")
-    omega_x: Fraction = _field("Nussbaum adaptation gain omega_x in (25)")
+    kappa: Fraction = _field("auxiliary-system gain kappa in (18)", BOUNDED_POSITIVE)
+    k1: Fraction = _field("gain kappa1 in (12)", BOUNDED_POSITIVE)
+    k2: Fraction = _field("gain kappa2 in (16)", BOUNDED_POSITIVE)
+    k3: Fraction = _field("gain kappa3 in (16)", BOUNDED_POSITIVE)
+    k4: Fraction = _field("gain kappa4 in (23)", BOUNDED_POSITIVE)
+    uM: Fraction = _field("saturation level uM in (4)", BOUNDED_POSITIVE)
+    B: Fraction = _field("output constraint B in |p(s,t)| < B", BOUNDED_POSITIVE)
+    omega_x: Fraction = _field("Nussbaum adaptation gain omega_x in (25)", NUSSBAUM_RATE)
 
 
 @dataclass(frozen=True)
@@ -228,10 +274,27 @@ def _split_overrides(overrides: Mapping[str, Number], allow_aux: bool) -> tuple[
     return plant, gains, aux
 
 
+def _table_values(source: str, table: str, data: Any, allowed: tuple[str, ...]) -> dict[str, Any]:
+    """The ``[table]`` of a gains file: a table of known names with numbers as values."""
+    if not isinstance(data, dict):
+        raise ParameterError(f"{source}: [{table}] must be a table of NAME = number")
+    bad = sorted(set(data) - set(allowed))
+    if bad:
+        raise ParameterError(f"{source}: unknown names in [{table}]: {bad}; "
+                             f"allowed: {', '.join(allowed)}")
+    for name, value in data.items():
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            kind = "a string" if isinstance(value, str) else type(value).__name__
+            raise ParameterError(f"{source}: [{table}] {name} must be a number, got {kind} {value!r}"
+                                 + (" (write it without quotes)" if isinstance(value, str) else ""))
+    return dict(data)
+
+
 def load_toml(path: str | Path) -> tuple[Plant, Gains, Auxiliary | None]:
     """Read a gains file.
 
-    Format (every table optional; missing values come from the paper preset)::
+    Format (at least one of ``preset``, ``[plant]``, ``[gains]``; missing values come from the
+    preset, default the paper's)::
 
         preset = "paper"          # optional base, default "paper"
         [plant]
@@ -241,39 +304,57 @@ def load_toml(path: str | Path) -> tuple[Plant, Gains, Auxiliary | None]:
         [auxiliary]               # optional: a point to check instead of searching
         zeta = 0.1
         ...
+
+    Values are TOML numbers (``k1 = "1.5"`` is an error); unknown keys and tables are errors
+    naming them; an empty file is an error.
     """
     path = Path(path)
+    source = path.name or str(path)
+    if path.is_dir():
+        raise ParameterError(f"--gains: {str(path)!r} is a directory, not a .toml file")
     try:
-        data = tomllib.loads(path.read_text())
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ParameterError(f"--gains: no such file {str(path)!r}") from None
+    except OSError as exc:
+        raise ParameterError(f"--gains: cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ParameterError(f"--gains: {source} is not a text file (not UTF-8)") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"--gains: {path.name} is not valid TOML: {exc}") from None
+        raise ParameterError(f"--gains: {source} is not valid TOML: {exc}") from None
+    if not data:
+        raise ParameterError(f"--gains: {source} is empty; it needs a [plant] or [gains] table or a preset "
+                             "(see python -m stabcheck check --help)")
     unknown = set(data) - {"preset", "plant", "gains", "auxiliary"}
     if unknown:
-        raise ParameterError(f"{path.name}: unknown top-level keys {sorted(unknown)}; "
+        raise ParameterError(f"{source}: unknown top-level keys {sorted(unknown)}; "
                              "allowed: preset, plant, gains, auxiliary")
     preset = data.get("preset", "paper")
-    if preset not in PRESETS:
-        raise ParameterError(f"{path.name}: unknown preset {preset!r}; known: {sorted(PRESETS)}")
+    if not isinstance(preset, str) or preset not in PRESETS:
+        raise ParameterError(f"{source}: unknown preset {preset!r}; known: {sorted(PRESETS)}")
+    values = {table: _table_values(source, table, data[table], allowed)
+              for table, allowed in (("plant", PLANT_FIELDS), ("gains", GAIN_FIELDS), ("auxiliary", AUX_FIELDS))
+              if table in data}
     base_plant, base_gains = PRESETS[preset]
-    for table, allowed in (("plant", PLANT_FIELDS), ("gains", GAIN_FIELDS), ("auxiliary", AUX_FIELDS)):
-        if table in data:
-            if not isinstance(data[table], dict):
-                raise ParameterError(f"{path.name}: [{table}] must be a table")
-            bad = set(data[table]) - set(allowed)
-            if bad:
-                raise ParameterError(f"{path.name}: unknown names in [{table}]: {sorted(bad)}; "
-                                     f"allowed: {', '.join(allowed)}")
-    plant = base_plant.replace(**data.get("plant", {}))
-    gains = base_gains.replace(**data.get("gains", {}))
+    try:
+        plant = base_plant.replace(**values.get("plant", {}))
+        gains = base_gains.replace(**values.get("gains", {}))
+    except ParameterError as exc:
+        raise ParameterError(f"{source}: {exc}") from None
     aux = None
-    if "auxiliary" in data:
-        missing = [name for name in AUX_FIELDS if name not in data["auxiliary"]]
+    if "auxiliary" in values:
+        missing = [name for name in AUX_FIELDS if name not in values["auxiliary"]]
         if missing:
-            raise ParameterError(f"{path.name}: [auxiliary] is missing {', '.join(missing)}; "
+            raise ParameterError(f"{source}: [auxiliary] is missing {', '.join(missing)}; "
                                  f"a point needs all of {', '.join(AUX_FIELDS)}")
-        aux = Auxiliary(**data["auxiliary"])
+        try:
+            aux = Auxiliary(**values["auxiliary"])
+        except ParameterError as exc:
+            raise ParameterError(f"{source}: {exc}") from None
     return plant, gains, aux
 
 
@@ -288,11 +369,12 @@ def resolve_design(gains_spec: str, overrides: Mapping[str, Number] | None = Non
     aux_from_file: Auxiliary | None = None
     if gains_spec in PRESETS:
         plant, gains = PRESETS[gains_spec]
-    elif gains_spec.endswith(".toml") or Path(gains_spec).exists():
+    elif gains_spec.strip() and (gains_spec.endswith(".toml") or Path(gains_spec).is_dir()):
         plant, gains, aux_from_file = load_toml(gains_spec)
     else:
+        hint = " (a gains file must be named *.toml)" if gains_spec.strip() and Path(gains_spec).exists() else ""
         raise ParameterError(f"--gains: {gains_spec!r} is neither a preset ({', '.join(PRESETS)}) "
-                             "nor a .toml file")
+                             f"nor a .toml file{hint}")
     p_over, g_over, a_over = _split_overrides(overrides, allow_aux=True)
     plant = plant.replace(**p_over)
     gains = gains.replace(**g_over)

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from stabcheck.files import save_figure
+
 
 def _pyplot() -> Any:
     import matplotlib
@@ -18,12 +20,9 @@ def _pyplot() -> Any:
 
 
 def _save(plt: Any, fig: Any, path: str | Path) -> Path:
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
+    written = save_figure(fig, path, dpi=130)
     plt.close(fig)
-    return path
+    return written
 
 
 def plot_sweep_1d(sweep: Any, path: str | Path) -> Path:

@@ -8,6 +8,7 @@ test can compare them with the JSON output of the individual commands.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import platform
 import time
@@ -18,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from stabcheck import __version__
+from stabcheck.files import atomic_write_text, staged_tree
 from stabcheck.model.conditions import CONDITIONS, MODES, condition_set
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
 from stabcheck.report import sections as more
@@ -204,9 +206,15 @@ def _anchor(title: str) -> str:
 
 
 def write_report(settings: ReportSettings, progress: Callable[[str], None] | None = None) -> Path:
-    text, numbers = build_report(settings, progress=progress)
-    settings.out.mkdir(parents=True, exist_ok=True)
-    path = settings.out / "feasibility-report.md"
-    path.write_text(text)
-    (settings.figures / "report-numbers.json").write_text(json.dumps(numbers, indent=1, default=float))
-    return path
+    """Compute the report and write it: the markdown, its figures and the numbers, all or nothing.
+
+    Everything is written into a staging folder inside ``settings.out`` and moved into place
+    only when the whole report is computed (the ``figures`` folder is replaced whole), so an
+    interrupted run leaves the previous report as it was.
+    """
+    with staged_tree(settings.out) as staging:
+        staged = dataclasses.replace(settings, out=staging)
+        text, numbers = build_report(staged, progress=progress)
+        atomic_write_text(staging / "feasibility-report.md", text)
+        atomic_write_text(staged.figures / "report-numbers.json", json.dumps(numbers, indent=1, default=float))
+    return settings.out / "feasibility-report.md"

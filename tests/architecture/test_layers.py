@@ -2,7 +2,7 @@
 
 Layers, bottom to top::
 
-    stabcheck.model                     parameters, conditions, constants, control-law model
+    stabcheck.model | stabcheck.files   parameters, conditions, constants, control-law model; output files
     sim | proofs | stabcheck.search     numerics, the audit, the convex search and exact decision
     stabcheck.validation                the theorem checked on simulated trajectories
     stabcheck.campaign | stabcheck.design
@@ -24,7 +24,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("stabcheck.model",),
+    ("stabcheck.model", "stabcheck.files"),
     ("sim", "proofs", "stabcheck.search"),
     ("stabcheck.validation",),
     ("stabcheck.campaign", "stabcheck.design"),

@@ -47,7 +47,7 @@ def test_only_the_plot_module_imports_matplotlib_and_nothing_prints() -> None:
 
 def test_monitors_of_an_empty_run_are_defined() -> None:
     """A run that fails at its very first level still yields monitors and a verdict."""
-    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS.replace(omega_x="1e300"), t_end=0.01)
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, omega_x=1e300, t_end=0.01)
     mon = compute_monitors(tr)
     assert mon.verdict_code == "non_finite" and not mon.t_end_reached
 

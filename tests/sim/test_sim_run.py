@@ -159,8 +159,9 @@ def test_paper_closed_loop_misbehaves() -> None:
 
 
 def test_non_finite_values_stop_the_run() -> None:
-    gains = PAPER_GAINS.replace(omega_x="1e150")   # x jumps to ~1e161 in one step, N(x) overflows next
-    tr = sim.simulate(PAPER_PLANT, gains, t_end=1.0, store_every=1)
+    # omega_x beyond the Gains range, through the simulator's own override: x jumps to ~1e161 in
+    # one step, N(x) overflows next
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, omega_x=1e150, t_end=1.0, store_every=1)
     mon = compute_monitors(tr)
     assert tr.stop_reason == "non_finite" and mon.verdict_code == "non_finite"
     assert mon.verdict.startswith("BLOW-UP") and not mon.t_end_reached

@@ -42,11 +42,17 @@ def test_bad_values_name_the_field_and_range(capsys, assignment, field, allowed)
 
 @pytest.mark.parametrize("assignment", ["zeta=nan", "chi3=-1"])
 def test_bad_auxiliary_values(capsys, assignment):
-    argv = ["--gains", "paper", "--set", "zeta=0.1", "--set", "beta=0.05", "--set", "chi1=0.3",
-            "--set", "chi2=2", "--set", "chi3=5", "--set", "chi4=0.5", "--set", assignment]
     name = assignment.split("=")[0]
+    point = {"zeta": "0.1", "beta": "0.05", "chi1": "0.3", "chi2": "2", "chi3": "5", "chi4": "0.5"}
+    del point[name]
+    argv = ["--gains", "paper"] + [a for k, v in point.items() for a in ("--set", f"{k}={v}")] + ["--set", assignment]
     err = error(capsys, *argv)
     assert name in err and "> 0" in err, err
+
+
+def test_a_name_set_twice_is_an_error(capsys):
+    err = error(capsys, "--gains", "paper", "--set", "k1=1", "--set", "k1=2")
+    assert "--set k1 is given twice" in err, err
 
 
 def test_unknown_and_malformed_set(capsys):
