@@ -26,15 +26,35 @@ Modes
     nu ~ sqrt(T / (m C)) chosen to balance the two terms, giving
     omega = max(m nu C / T, 1 / nu).
 
-The normalised slack of each condition is its defining expression divided by a
-positive constant built from the plant and gains (never from the searched
+Margins: one definition in every mode
+-------------------------------------
+Each condition is ``raw(v) > 0`` (strict) or ``raw(v) >= 0``, with ``raw``
+written on the one side that can fail: Lemma 3's 0 < varpi < 1 is the single
+condition zeta - omega beta > 0 (varpi > 0 holds for every zeta, beta > 0, so
+it is no margin at all).  The normalised slack is ``raw / scale``, ``scale`` a
+positive constant built from the plant and gains only (never from the searched
 parameters, so normalising keeps the search convex and never changes a
-verdict): conditions (44)-(46), whose leading term zeta T / 2 is at most kappa3
-by (44), are divided by kappa3; (47) by kappa1; (50) by kappa2; (48), (49) and
-Lemma 3, which are homogeneous of degree one in (zeta, beta), by T zeta_bar,
-c zeta_bar and zeta_bar with zeta_bar = 2 kappa3 / T the largest zeta that (44)
-allows.  A normalised slack of 1 is the best a condition can do; any value > 0
-(>= 0 for the non-strict ones) satisfies it.
+verdict), with zeta_bar = 2 kappa3 / T the largest zeta that (44) allows:
+
+============  =======================================================  ==================
+condition     raw (> 0 strict, >= 0 otherwise)                          scale
+============  =======================================================  ==================
+(44)          kappa3 - zeta T/2                                         kappa3
+(45)          zeta T/2 - zeta T kappa1/(2 chi2)                         kappa3
+(46)          zeta T/2 - kappa1 zeta T chi1/2 - |beta T - 1| chi4/2     kappa3
+(47)          tau1                                                      kappa1
+(48)          tau2 = beta T - beta chi3 c y C                           T zeta_bar
+(49)          tau3 = c zeta - beta m - beta c y / chi3                  c zeta_bar (m zeta_bar if c = 0)
+(50)          tau4 = kappa2 - 1/2                                       kappa2
+(51)          1 (rho0 = D^2 is finite)                                  1
+lemma3        zeta - omega beta  (varpi = omega beta/zeta < 1)          zeta_bar
+============  =======================================================  ==================
+
+(44)-(46) are divided by kappa3 because their leading term zeta T/2 is at most
+kappa3 under (44); (48), (49) and Lemma 3 are homogeneous of degree one in
+(zeta, beta).  A normalised slack of 1 is the best (44)-(47), (50) and Lemma 3
+can do; any value > 0 (>= 0 for the non-strict ones) satisfies the condition.
+The same table holds in every mode: only C, y and omega differ.
 """
 
 from __future__ import annotations
@@ -218,6 +238,7 @@ class Condition:
     formula: str
     raw: Callable[[Values], Any]
     scale: Callable[[Values], Any]
+    scale_formula: str = ""   # the normalisation of the module docstring's table, as text
 
     @property
     def relation(self) -> str:
@@ -233,8 +254,9 @@ class Condition:
 
 
 def _lemma3_raw(v: Values) -> Any:
-    # 0 < varpi < 1  <=>  0 < omega beta  and  omega beta < zeta  (zeta > 0).
-    return min(v.omega * v.beta, v.zeta - v.omega * v.beta)
+    # 0 < varpi < 1 with varpi = omega beta / zeta: varpi > 0 holds for every zeta, beta > 0,
+    # so the side that can fail is varpi < 1, i.e. zeta - omega beta > 0 (zeta > 0).
+    return v.zeta - v.omega * v.beta
 
 
 def _scale49(v: Values) -> Any:
@@ -243,22 +265,23 @@ def _scale49(v: Values) -> Any:
 
 CONDITIONS: tuple[Condition, ...] = (
     Condition("(44)", False, "k3 - zeta T/2 >= 0",
-              lambda v: v.k3 - v.zeta * v.T / 2, lambda v: v.k3),
+              lambda v: v.k3 - v.zeta * v.T / 2, lambda v: v.k3, "kappa3"),
     Condition("(45)", False, "zeta T/2 - zeta T k1/(2 chi2) >= 0",
-              lambda v: v.zeta * v.T / 2 - v.zeta * v.T * v.k1 / (2 * v.chi2), lambda v: v.k3),
+              lambda v: v.zeta * v.T / 2 - v.zeta * v.T * v.k1 / (2 * v.chi2), lambda v: v.k3, "kappa3"),
     Condition("(46)", False, "zeta T/2 - k1 zeta T chi1/2 - |beta T - 1| chi4/2 >= 0",
               lambda v: (v.zeta * v.T / 2 - v.k1 * v.zeta * v.T * v.chi1 / 2
-                         - abs(v.beta * v.T - 1) * v.chi4 / 2), lambda v: v.k3),
+                         - abs(v.beta * v.T - 1) * v.chi4 / 2), lambda v: v.k3, "kappa3"),
     Condition("(47)", True, "tau1 = k1 + zeta T k1^2/2 - zeta T k1 chi2/2 - k1 zeta T/(2 chi1)"
-              " - |beta T - 1|/(2 chi4) > 0", tau1, lambda v: v.k1),
+              " - |beta T - 1|/(2 chi4) > 0", tau1, lambda v: v.k1, "kappa1"),
     Condition("(48)", True, "tau2 = beta T - beta chi3 c y C > 0", tau2,
-              lambda v: v.T * v.zeta_bar),
-    Condition("(49)", True, "tau3 = c zeta - beta m - beta c y/chi3 > 0", tau3, _scale49),
-    Condition("(50)", True, "tau4 = k2 - 1/2 > 0", tau4, lambda v: v.k2),
+              lambda v: v.T * v.zeta_bar, "T zeta_bar"),
+    Condition("(49)", True, "tau3 = c zeta - beta m - beta c y/chi3 > 0", tau3, _scale49,
+              "c zeta_bar (m zeta_bar if c = 0)"),
+    Condition("(50)", True, "tau4 = k2 - 1/2 > 0", tau4, lambda v: v.k2, "kappa2"),
     Condition("(51)", True, "rho0 = max d^2 = D^2 < +inf",
-              lambda v: 1 if isinstance(v.D, float) else Fraction(1), lambda v: 1),
-    Condition("lemma3", True, "0 < varpi < 1, varpi = omega beta/zeta",
-              _lemma3_raw, lambda v: v.zeta_bar),
+              lambda v: 1 if isinstance(v.D, float) else Fraction(1), lambda v: 1, "1"),
+    Condition("lemma3", True, "zeta - omega beta > 0, i.e. varpi = omega beta/zeta < 1",
+              _lemma3_raw, lambda v: v.zeta_bar, "zeta_bar"),
 )
 
 CONDITION_NAMES = tuple(c.name for c in CONDITIONS)

@@ -206,7 +206,8 @@ class FeasibilityProgram:
         # made Clarabel fail on some subsets, so it is not stated twice.
         constraints += [self.slack_exprs[n] >= t for n in self.subset if n not in ("lemma3", "(51)")]
         if "lemma3" in self.subset:
-            constraints += [P["lem_beta"] * beta >= t, P["lem_zeta"] * zeta - P["lem_beta"] * beta >= t]
+            # one-sided, as in stabcheck.model.conditions: varpi < 1, i.e. (zeta - omega beta)/zeta_bar
+            constraints += [P["lem_zeta"] * zeta - P["lem_beta"] * beta >= t]
         # Keep the program bounded when a subset leaves directions free.  Each bound is
         # max(BOX, 10 x the variable's natural size), here divided by that size.
         self.box = BOX

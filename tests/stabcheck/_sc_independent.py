@@ -50,8 +50,8 @@ def printed(mode: str, plant: Plant, gains: Gains, aux: Auxiliary) -> dict[str, 
         "(49)": (c * z - b * m - b * c * y / x3, True),
         "(50)": (k2 - Fr(1, 2), True),
         "(51)": (Fr(1), True),
-        # 0 < varpi < 1 with varpi = omega beta / zeta, i.e. both of these > 0:
-        "lemma3": (min(omega * b / z, 1 - omega * b / z), True),
+        # 0 < varpi < 1 with varpi = omega beta / zeta; varpi > 0 holds for every positive point
+        "lemma3": (1 - omega * b / z, True),
     }
 
 

@@ -45,7 +45,7 @@ def test_paper_point_by_hand():
     assert r["(49)"] == Fr(1, 20) - Fr(1, 50) - Fr(1, 20) == Fr(-1, 50)
     assert r["(50)"] == Fr(1, 2)
     assert r["(51)"] == 1
-    assert r["lemma3"] == min(Fr(1, 5), Fr(1, 10) - Fr(1, 5)) == Fr(-1, 10)
+    assert r["lemma3"] == Fr(1, 10) - Fr(1, 5) == Fr(-1, 10)   # zeta - omega beta
     assert all(type(x) is Fr for x in r.values())
     # normalised slacks: scales k3, k3, k3, k1, T zbar = 2 k3, c zbar, k2, 1, zbar (zbar = 13/5)
     sl = slacks(v)
@@ -89,11 +89,12 @@ def test_s2_paper_and_corrected_by_hand():
         assert r["(49)"] == Fr(1, 20) - Fr(1, 100) - Fr(1, 40) == Fr(3, 200)
     assert rp["(48)"] == Fr(1, 2) - Fr(1, 5) == Fr(3, 10)
     assert rc["(48)"] == Fr(1, 2) - Fr(2, 5) == Fr(1, 10)
-    assert rp["lemma3"] == min(Fr(1, 5), Fr(1, 10) - Fr(1, 5)) == Fr(-1, 10)
-    assert rc["lemma3"] == min(Fr(2, 5), Fr(1, 10) - Fr(2, 5)) == Fr(-3, 10)
+    # lemma3: zeta - omega beta with omega = 2 (paper), 4 (corrected), beta = 1/10
+    assert rp["lemma3"] == Fr(1, 10) - Fr(1, 5) == Fr(-1, 10)
+    assert rc["lemma3"] == Fr(1, 10) - Fr(2, 5) == Fr(-3, 10)
     rp1 = raw("paper", S2, G, A1.replace(zeta=1))[0]
     rc1 = raw("corrected", S2, G, A1.replace(zeta=1))[0]
-    assert (rp1["lemma3"], rc1["lemma3"]) == (Fr(1, 5), Fr(2, 5))
+    assert (rp1["lemma3"], rc1["lemma3"]) == (Fr(4, 5), Fr(3, 5))
 
 
 def test_sharpened_constants():
@@ -216,6 +217,34 @@ def test_lemma_constants_by_hand():
     assert c.sigma3 == min(terms.values()) == 2 * t1
     assert c.sigma == c.sigma3 / Fr(5, 4)
     assert c.ultimate_coefficient == 2 * 1 / (1 * Fr(3, 4) * 5 * c.sigma)
+
+
+def test_lemma3_margin_is_one_sided():
+    """Lemma 3 is scored on varpi < 1 only: a tiny beta (varpi -> 0+) is the best Lemma 3 can do,
+    with normalised slack zeta/zeta_bar, not a near-zero margin on the side varpi > 0 that holds
+    for every positive point."""
+    aux = Auxiliary(zeta=Fr(13, 5), beta=Fr(1, 10 ** 9), chi1=1, chi2=1, chi3=1, chi4=1)
+    v = condition_set("paper").values(P, G, aux)
+    assert BY_NAME["lemma3"].raw(v) == Fr(13, 5) - Fr(1, 10 ** 9)
+    assert BY_NAME["lemma3"].slack(v) == 1 - Fr(5, 13 * 10 ** 9)
+    for mode in ("paper", "corrected", "sharpened"):
+        cs = condition_set(mode)
+        v = cs.values(P, G, A0)
+        assert BY_NAME["lemma3"].holds(v) == (v.omega * A0.beta / A0.zeta < 1)
+
+
+def test_normalisation_table_is_documented():
+    """The one table of margins (module docstring and docs/checker.md) lists every condition's
+    scale exactly as the Condition objects carry it."""
+    import pathlib
+
+    import stabcheck.model.conditions as module
+    docs = (pathlib.Path(__file__).resolve().parents[2] / "docs" / "checker.md").read_text()
+    for c in CONDITIONS:
+        assert c.scale_formula, c.name
+        row = [line for line in module.__doc__.splitlines() if line.startswith(c.name + " ")]
+        assert len(row) == 1 and row[0].rstrip().endswith(c.scale_formula), (c.name, row)
+        assert f"| {c.name} |" in docs and c.scale_formula in docs, c.name
 
 
 def test_unknown_mode_message():

@@ -77,16 +77,9 @@ def _float_values(cs, plant, g):
 def _vector_slacks(base, X):
     """Normalised slacks of stabcheck.model.conditions at the columns of X (log-parameters, 6 x n).
 
-    The condition objects are evaluated on numpy arrays directly; only Lemma 3's raw
-    value uses the Python min of two numbers, so it is vectorised here the same way."""
+    The condition objects are evaluated on numpy arrays directly."""
     v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X), strict=True)))
-    rows = []
-    for c in CONDITIONS:
-        if c.name == "lemma3":
-            rows.append(np.minimum(v.omega * v.beta, v.zeta - v.omega * v.beta) / c.scale(v))
-        else:
-            rows.append(np.broadcast_to(c.slack(v), X.shape[1:]))
-    return np.vstack(rows)
+    return np.vstack([np.broadcast_to(c.slack(v), X.shape[1:]) for c in CONDITIONS])
 
 
 def _scalar_min_slack(base, x):
