@@ -59,6 +59,8 @@ The same table holds in every mode: only C, y and omega differ.
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from fractions import Fraction
@@ -116,6 +118,15 @@ class ConditionSet:
     varpi_coefficient: Callable[[Plant], Fraction]
     changes: tuple[str, ...]
 
+    @property
+    def mode(self) -> str:
+        """The mode's name (what JSON output and the command line call it)."""
+        return self.name
+
+    def coefficients(self, plant: Plant) -> tuple[Fraction, Fraction, Fraction]:
+        """(C, y, omega) of this mode at ``plant``, exact (cached: sweeps ask for them often)."""
+        return _coefficients(self, plant)
+
     def values(self, plant: Plant, gains: Gains, aux: Auxiliary | None = None,
                exact: bool = True) -> Values:
         """Bundle the numbers (exact Fractions, or floats with ``exact=False``)."""
@@ -124,12 +135,15 @@ class ConditionSet:
             numbers.update(aux.as_fractions())
         else:
             numbers.update({k: None for k in ("zeta", "beta", "chi1", "chi2", "chi3", "chi4")})
-        numbers["C"] = self.poincare(plant)
-        numbers["y"] = self.young42
-        numbers["omega"] = self.varpi_coefficient(plant)
+        numbers["C"], numbers["y"], numbers["omega"] = self.coefficients(plant)
         if not exact:
             numbers = {k: (None if v is None else float(v)) for k, v in numbers.items()}
         return Values(**numbers)
+
+
+@functools.lru_cache(maxsize=4096)
+def _coefficients(cset: ConditionSet, plant: Plant) -> tuple[Fraction, Fraction, Fraction]:
+    return cset.poincare(plant), cset.young42, cset.varpi_coefficient(plant)
 
 
 def _paper_omega(p: Plant) -> Fraction:
@@ -296,10 +310,10 @@ def condition_set(mode: str) -> ConditionSet:
         raise ValueError(f"unknown mode {mode!r}; known modes: {', '.join(MODES)}") from None
 
 
-def mode_warnings(mode: str, plant: Plant) -> list[str]:
+def mode_warnings(mode: str | ConditionSet, plant: Plant) -> list[str]:
     """What the audit says about the printed conditions at this string length (empty if nothing)."""
-    import math
-
+    if isinstance(mode, ConditionSet):
+        mode = mode.name
     s = float(plant.s)
     if mode == "paper" and s > math.pi ** 2:
         return [f"s = {s:g} > pi^2: the printed (42) is false for this s, so the printed conditions do not "

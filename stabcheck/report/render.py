@@ -24,6 +24,7 @@ from stabcheck.report import sections as more
 from stabcheck.report.base import Context, ReportSettings, Section, _fmt, _table
 from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
 from stabcheck.search.certify import CheckResult, certify
+from stabcheck.search.reduction import damping_interval_lemma3_binds
 from stabcheck.search.sweep import sweep_1d, sweep_2d
 
 # --- sections -------------------------------------------------------------------------
@@ -136,11 +137,8 @@ def section_boundaries(ctx: Context) -> Section:
     mp2, name2 = feasibility_map("c", np.geomspace(0.02, 8, ny), np.linspace(0.05, 3, nx), "paper")
     numbers["map_paper_boundary"] = mp2.boundary
     paper_set = condition_set("paper")
-    plant = ctx.design.plant
-    omega = float(paper_set.varpi_coefficient(plant))
-    a2 = float(paper_set.young42 ** 2 * paper_set.poincare(plant) / plant.T)
-    disc = max(0.0, omega ** 2 - 4 * a2 * float(plant.m))  # R49(c) >= 1/omega: a2 c^2 - omega c + m <= 0
-    c_lo, c_hi = (omega - disc ** 0.5) / (2 * a2), (omega + disc ** 0.5) / (2 * a2)
+    omega = float(paper_set.coefficients(ctx.design.plant)[2])
+    c_lo, c_hi = damping_interval_lemma3_binds(paper_set, ctx.design.plant) or (float("nan"), float("nan"))
     numbers["paper_c_interval_R_eq_1_over_omega"] = [c_lo, c_hi]
     rows = [[_fmt(t), f"{b:.7f}"] for b, t in mp.boundary]
     rows2 = [[_fmt(c), f"{b:.7f}"] for b, c in mp2.boundary]

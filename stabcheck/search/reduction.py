@@ -3,8 +3,8 @@
 The auxiliary parameters enter the conditions in a way that lets every one of
 them be eliminated in closed form, leaving a question about one scalar
 w = zeta T that rational arithmetic settles exactly.  This is the package's
-infeasibility certificate: it does not trust a solver, and each step below is
-machine-checked in ``proofs`` (audit row "reduction").
+verdict: it does not trust a solver, and each step below is machine-checked in
+``proofs`` (audit row "reduction").
 
 Let a = |beta T - 1| and b = beta T.  For a subset S of the conditions:
 
@@ -20,22 +20,27 @@ Let a = |beta T - 1| and b = beta T.  For a subset S of the conditions:
    with both, letting chi3 -> T/(c y C) from below turns them into
    b < R49 w, R49 = c / (m + c^2 y^2 C / T); with (49) alone, chi3 -> oo gives
    R49 = c/m; (48) alone is met by a small chi3.  Lemma 3 reads b < w / omega.
-   So b ranges over (0, R w) with R the smallest of the present bounds, and the
-   infimum of a over that range is max(0, 1 - R w).
+   So b ranges over (0, R w) with R the smallest of the present bounds
+   (:func:`ratio_bound`, the one definition of R), and the infimum of a over
+   that range is max(0, 1 - R w).
 5. chi1, chi4 appear only in (46) and (47).  With (46), chi4 = w (1 - k1 chi1)/a
    is optimal (it makes (46) tight, the largest chi4 it allows), and with
    x = k1 chi1 in (0, 1) the cost in (47) is A/x + C'/(1 - x), A = k1^2 w / 2,
    C' = a^2/(2 w), whose infimum is (sqrt(A) + sqrt(C'))^2 = (k1 w + a)^2/(2 w)
-   (Cauchy-Schwarz).  Without (46), chi1, chi4 -> oo remove the cost.
+   (Cauchy-Schwarz), attained at the rational chi1 = chi4 = w/(k1 w + a).
+   Without (46), chi1, chi4 -> oo remove the cost.
 6. (44) bounds w <= 2 k3.  Multiplying (47) by 2w > 0, S is feasible iff some
    w in (0, W] has G(w) > 0 with
        G(w) = 2 k1 w + E(w) - F(w),
        E = k1^2 w^2 (without (45)) or 0,  F = (k1 w + a(w))^2 (with (46)) or 0,
    a(w) = max(0, 1 - R w).  G is a quadratic on each of the two pieces
    w < 1/R and w >= 1/R, so its maximum over an interval is found exactly from
-   its endpoints and vertex.
+   its endpoints and vertex (:func:`max_G`).
 
-Every number here is a Fraction; nothing is rounded.
+:func:`max_G` is written once for scalars and numpy arrays: Fractions give the
+exact decision (:func:`decide`), float arrays the vectorised one of
+:mod:`stabcheck.search.scan`.  Every number in :func:`decide`
+is a Fraction; nothing is rounded.
 """
 
 from __future__ import annotations
@@ -43,11 +48,18 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from fractions import Fraction
+from typing import Any
+
+import numpy as np
 
 from stabcheck.model.conditions import CONDITION_NAMES, ConditionSet, check_point
 from stabcheck.model.params import Auxiliary, Gains, Plant
 
 Interval = tuple[Fraction, Fraction | None]  # [lo, hi], hi None = unbounded
+
+
+def _q(x: Fraction | None) -> str | None:
+    return None if x is None else f"{x.numerator}/{x.denominator}"
 
 
 @dataclass(frozen=True)
@@ -63,33 +75,137 @@ class Reduction:
     best_G: Fraction | None = None     # max of G = 2 w tau1 (exact); > 0 iff feasible
     steps: tuple[str, ...] = field(default=())
 
-    def to_dict(self) -> dict:
-        def q(x: Fraction | None) -> str | None:
-            return None if x is None else f"{x.numerator}/{x.denominator}"
-
+    def to_dict(self) -> dict[str, Any]:
         return {
             "method": "exact elimination of zeta, beta, chi1..chi4 (stabcheck.search.reduction)",
             "feasible": self.feasible,
             "subset": list(self.subset),
             "reason": self.reason,
-            "R": q(self.R), "W": q(self.W), "best_w": q(self.best_w), "best_G": q(self.best_G),
+            "R": _q(self.R), "W": _q(self.W), "best_w": _q(self.best_w), "best_G": _q(self.best_G),
             "best_G_float": None if self.best_G is None else float(self.best_G),
             "steps": list(self.steps),
         }
 
 
-def _quadratic_max(coeffs: tuple[Fraction, Fraction, Fraction], lo: Fraction, hi: Fraction
-                   ) -> tuple[Fraction, Fraction]:
-    """Exact max of alpha w^2 + beta w + gamma over [lo, hi]: (argmax, max)."""
-    alpha, beta, gamma = coeffs
-    candidates = [lo, hi]
-    if alpha < 0:
-        vertex = -beta / (2 * alpha)
-        if lo < vertex < hi:
-            candidates.append(vertex)
-    values = [(alpha * w * w + beta * w + gamma, w) for w in candidates]
-    value, where = max(values)
-    return where, value
+# --------------------------------------------------------------------------------------
+# R: the one definition (step 4)
+# --------------------------------------------------------------------------------------
+
+def ratio_49(c: Any, m: Any, T: Any, C: Any, y: Any, with48: bool = True) -> Any:
+    """Step 4: (48) and (49) together allow b < R49 w, R49 = c/(m + c^2 y^2 C/T) (chi3 -> T/(c y C));
+    (49) alone allows R49 = c/m (chi3 -> oo).  Any arithmetic (Fractions, floats, arrays)."""
+    return c / (m + c * c * y * y * C / T) if with48 else c / m
+
+
+def ratio_bound(cset: ConditionSet, plant: Plant, subset: Iterable[str] | None = None
+                ) -> tuple[Fraction | None, tuple[str, ...]]:
+    """R of step 4 for a subset (default: all): b = beta T ranges over (0, R w).
+
+    Returns (R, the labels of the bounds that attain it); R is None when no condition
+    of the subset bounds beta.  The bounds: Lemma 3 gives 1/omega (varpi < 1 reads
+    b < w/omega), (49) gives :func:`ratio_49`.
+    """
+    S = set(CONDITION_NAMES if subset is None else subset)
+    bounds: list[tuple[str, Fraction]] = []
+    if "lemma3" in S:
+        bounds.append(("lemma3: beta T < zeta T / omega", 1 / cset.coefficients(plant)[2]))
+    if "(49)" in S:
+        C, y, _ = cset.coefficients(plant)
+        label = "(48)+(49): chi3 -> T/(c y C)" if "(48)" in S else "(49) without (48): chi3 -> oo"
+        bounds.append((label, ratio_49(plant.c, plant.m, plant.T, C, y, "(48)" in S)))
+    if not bounds:
+        return None, ()
+    R = min(r for _, r in bounds)
+    return R, tuple(label for label, r in bounds if r == R)
+
+
+def k1_limit(cset: ConditionSet, plant: Plant) -> Fraction:
+    """2R: with (45), (46), (47) and a finite R, no k1 >= 2R is feasible (the quadratic has no root)."""
+    R, _ = ratio_bound(cset, plant)
+    assert R is not None  # the full set holds Lemma 3
+    return 2 * R
+
+
+def damping_interval_lemma3_binds(cset: ConditionSet, plant: Plant) -> tuple[float, float] | None:
+    """The dampings c at which Lemma 3's bound 1/omega is the smaller one in R (other plant values fixed).
+
+    ratio_49(c) >= 1/omega  <=>  (y^2 C/T) c^2 - omega c + m <= 0 (multiply out ratio_49 >= 1/omega),
+    an interval [c_lo, c_hi] between the roots, or None when the quadratic has no real root.
+    C, y, omega do not depend on c in any mode.
+    """
+    C, y, omega = cset.coefficients(plant)
+    a2 = float(y * y * C / plant.T)
+    disc = float(omega) ** 2 - 4 * a2 * float(plant.m)
+    if disc < 0:
+        return None
+    root = disc ** 0.5
+    return (float(omega) - root) / (2 * a2), (float(omega) + root) / (2 * a2)
+
+
+# --------------------------------------------------------------------------------------
+# max G: written once, for arrays of Fractions (exact) or floats (vectorised)
+# --------------------------------------------------------------------------------------
+
+def _where(condition: Any, yes: Any, no: Any) -> Any:
+    """np.where for arrays, a plain choice for scalars (Fractions stay Fractions)."""
+    if isinstance(condition, (bool, np.bool_)):
+        return yes if condition else no
+    return np.where(condition, yes, no)
+
+
+def _minimum(x: Any, y: Any) -> Any:
+    return _where(x <= y, x, y)
+
+
+def _maximum(x: Any, y: Any) -> Any:
+    return _where(x >= y, x, y)
+
+
+def _quadratic_max(alpha: Any, beta: Any, gamma: Any, lo: Any, hi: Any) -> tuple[Any, Any]:
+    """(argmax, max) of alpha w^2 + beta w + gamma over [lo, hi] (lo <= hi), elementwise.
+
+    The maximum of a quadratic on an interval is at an end or, when it is concave,
+    at its vertex if that lies inside.
+    """
+    concave = alpha < 0
+    vertex = -beta / (2 * _where(concave, alpha, -1))
+    inside = concave & (vertex > lo) & (vertex < hi)
+    best_w, best = lo, alpha * lo * lo + beta * lo + gamma
+    for w in (hi, _where(inside, vertex, lo)):
+        value = alpha * w * w + beta * w + gamma
+        better = value > best
+        best_w, best = _where(better, w, best_w), _where(better, value, best)
+    return best_w, best
+
+
+def max_G(k1: Any, R: Any | None, W: Any, with45: bool) -> tuple[Any, Any, Any]:
+    """Step 6 with (46): (argmax w, max G, scale) of G(w) = 2 k1 w + E(w) - (k1 w + a(w))^2 over
+    w in (0, W], elementwise.
+
+    ``R`` None: no condition bounds beta (a = 0 is allowed at every w).  ``W`` must be
+    finite; :func:`decide` passes an exact finite stand-in when (44) is absent (see there).
+    ``scale`` is the size of the largest term of G at the maximiser (2 k1 w, (k1 w + a)^2),
+    the yardstick of the rounding error when the arrays hold floats.
+    """
+    zero = k1 * 0
+    # piece a = 0: w in [1/R, W] (every w in (0, W] without R)
+    lo0 = zero if R is None else 1 / R
+    alpha0 = zero if not with45 else -k1 * k1
+    w0, G0 = _quadratic_max(alpha0, 2 * k1, zero, _minimum(lo0, W), W)
+    if R is None:
+        best_w, best = w0, G0
+    else:
+        # piece a = 1 - R w: w in (0, min(1/R, W)];  with (45): G = 2 k1 w - ((k1 - R) w + 1)^2,
+        # without: G = 2 k1 w + k1^2 w^2 - ((k1 - R) w + 1)^2
+        d = k1 - R
+        alpha1 = -d * d if with45 else k1 * k1 - d * d
+        w1, G1 = _quadratic_max(alpha1, 2 * k1 - 2 * d, zero - 1, zero, _minimum(1 / R, W))
+        piece0 = lo0 <= W
+        better = piece0 & (G0 >= G1)
+        best_w, best = _where(better, w0, w1), _where(better, G0, G1)
+    a = zero if R is None else _maximum(zero, 1 - R * best_w)
+    scale = _maximum(2 * k1 * best_w, (k1 * best_w + a) ** 2) + 1
+    return best_w, best, scale
 
 
 def decide(cset: ConditionSet, plant: Plant, gains: Gains,
@@ -101,30 +217,19 @@ def decide(cset: ConditionSet, plant: Plant, gains: Gains,
         raise ValueError(f"unknown conditions {sorted(unknown)}")
     S = set(names)
     k1, k2, k3 = gains.k1, gains.k2, gains.k3
-    c, m, T = plant.c, plant.m, plant.T
-    C, y, omega = cset.poincare(plant), cset.young42, cset.varpi_coefficient(plant)
     steps: list[str] = []
 
     if "(50)" in S and k2 <= Fraction(1, 2):
         return Reduction(False, names, f"(50): tau4 = k2 - 1/2 = {k2 - Fraction(1, 2)} <= 0, "
                                        "independent of the auxiliary parameters", steps=tuple(steps))
-    if "(49)" in S and c == 0:
+    if "(49)" in S and plant.c == 0:
         return Reduction(False, names, "(49): with c = 0, tau3 = -beta m - ... < 0 for every beta > 0")
     if "(47)" not in S:
         return Reduction(True, names, "without (47) every condition is met by small beta, chi1, "
                                       "chi3, chi4 and large chi2")
 
-    bounds: list[tuple[str, Fraction]] = []
-    if "lemma3" in S:
-        bounds.append(("lemma3: beta T < zeta T / omega", 1 / omega))
-    if "(49)" in S:
-        if "(48)" in S:
-            bounds.append(("(48)+(49): chi3 -> T/(c y C)", c / (m + c * c * y * y * C / T)))
-        else:
-            bounds.append(("(49) without (48): chi3 -> oo", c / m))
-    R = min((r for _, r in bounds), default=None)
+    R, which = ratio_bound(cset, plant, names)
     if R is not None:
-        which = [label for label, r in bounds if r == R]
         steps.append(f"b = beta T < R w with R = {R} ({float(R):.6g}) from {'; '.join(which)}")
     else:
         steps.append("no condition bounds beta: a = |beta T - 1| can be 0")
@@ -137,36 +242,12 @@ def decide(cset: ConditionSet, plant: Plant, gains: Gains,
     if not has46:
         return Reduction(True, names, "without (46), (47) tends to k1 (+ zeta T k1^2/2) > 0",
                          R, W, steps=tuple(steps))
+    # Without (44) w is unbounded; an exact finite stand-in past both the kink 1/R and the
+    # vertex 1/k1 gives the same maximum with (45) and a positive G without it (then G grows
+    # without bound, so the sign -- the verdict -- is the same).
+    W_eff = W if W is not None else (0 if R is None else 1 / R) + 1 / k1 + 1
 
-    def g_coeffs(piece: str) -> tuple[Fraction, Fraction, Fraction]:
-        # G(w) = 2 k1 w + E - (k1 w + a)^2
-        if piece == "a0":  # a = 0
-            return (Fraction(0) if not has45 else -k1 * k1, 2 * k1, Fraction(0))
-        assert R is not None  # a = 1 - R w
-        if has45:
-            return (-(k1 - R) ** 2, 2 * R, Fraction(-1))
-        return (2 * k1 * R - R * R, 2 * R, Fraction(-1))
-
-    best: tuple[Fraction, Fraction] | None = None  # (G, w)
-    # piece a = 0: w >= 1/R (every w > 0 when R is None)
-    lo = Fraction(0) if R is None else 1 / R
-    if W is None or lo <= W:
-        alpha, beta_, gamma = g_coeffs("a0")
-        if W is not None:
-            hi = W
-        elif alpha == 0:  # G = 2 k1 w, unbounded: any w > lo shows feasibility
-            hi = lo + 1
-        else:
-            hi = max(lo, -beta_ / (2 * alpha)) + 1
-        w, G = _quadratic_max((alpha, beta_, gamma), lo, hi)
-        best = (G, w)
-    # piece a = 1 - R w: w in (0, min(1/R, W)]
-    if R is not None:
-        hi = 1 / R if W is None else min(1 / R, W)
-        w, G = _quadratic_max(g_coeffs("a1"), Fraction(0), hi)
-        best = (G, w) if best is None else max(best, (G, w))
-    assert best is not None
-    G, w = best
+    w, G, _ = max_G(k1, R, Fraction(W_eff), has45)
     feasible = G > 0
     reason = (f"max over w of G(w) = 2 w tau1 is {G} ({float(G):.6g}) at w = zeta T = {w} "
               f"({float(w):.6g}): {'> 0, feasible' if feasible else '<= 0, so (47) fails for every choice'}")
@@ -175,40 +256,42 @@ def decide(cset: ConditionSet, plant: Plant, gains: Gains,
     return Reduction(feasible, names, reason, R, W, w, G, tuple(steps))
 
 
-def k1_limit(cset: ConditionSet, plant: Plant) -> Fraction:
-    """2R: with (45), (46), (47) and a finite R, no k1 >= 2R is feasible (the quadratic has no root)."""
-    C, y, omega = cset.poincare(plant), cset.young42, cset.varpi_coefficient(plant)
-    R = min(1 / omega, plant.c / (plant.m + plant.c ** 2 * y * y * C / plant.T))
-    return 2 * R
+def point_at(cset: ConditionSet, plant: Plant, gains: Gains, w: Fraction, b: Fraction,
+             chi3: Fraction) -> Auxiliary:
+    """The point the elimination builds from w = zeta T, b = beta T and chi3 (steps 3 and 5):
+
+    chi2 = k1; chi1 = chi4 = w/(k1 w + a) with a = |b - 1| (the Cauchy-Schwarz minimiser, which
+    makes (46) tight); at a = 0, chi1 = 1/k1 and chi4 = 1 (chi4 then enters nothing).
+    """
+    k1, T = gains.k1, plant.T
+    a = abs(b - 1)
+    chi1 = w / (k1 * w + a) if a > 0 else 1 / k1
+    chi4 = chi1 if a > 0 else Fraction(1)
+    return Auxiliary(zeta=w / T, beta=b / T, chi1=chi1, chi2=k1, chi3=chi3, chi4=chi4)
 
 
 def witness(cset: ConditionSet, plant: Plant, gains: Gains) -> Auxiliary | None:
     """A rational point built from the elimination, for the full condition set (None if infeasible).
 
     With w the maximiser of G: zeta = w/T; beta T = 1 when R w > 1, else
-    R w (1 - delta); chi2 = k1; chi1 = chi4 = w/(k1 w + a) (the Cauchy-Schwarz
-    minimiser, rational); chi3 in the middle of the interval that (48) and (49)
-    allow.  delta shrinks until the exact check passes.  This is the fallback
-    when a solver's rounded point fails near a feasibility boundary.
+    R w (1 - delta); chi2 = k1; chi1 = chi4 = w/(k1 w + a); chi3 in the middle of
+    the interval that (48) and (49) allow.  delta shrinks until the exact check
+    passes (the strict conditions hold on an open set, so some delta does).
     """
     red = decide(cset, plant, gains)
     if not red.feasible or red.best_w is None:
         return None
-    w, T, k1 = red.best_w, plant.T, gains.k1
-    C, y = cset.poincare(plant), cset.young42
-    for delta in (Fraction(1, 10 ** k) for k in (3, 6, 9, 12, 15)):
+    w, T = red.best_w, plant.T
+    C, y, _ = cset.coefficients(plant)
+    for delta in (Fraction(1, 10 ** k) for k in (3, 6, 9, 12, 15, 20, 30)):
         R = red.R
         b = Fraction(1) if R is None or R * w > 1 else R * w * (1 - delta)
-        a = abs(b - 1)
         zeta, beta = w / T, b / T
-        chi1 = w / (k1 * w + a) if a > 0 else (1 - delta) / k1
-        chi4 = chi1 if a > 0 else Fraction(1)
-        lo3 = beta * plant.c * y / (plant.c * zeta - beta * plant.m) if plant.c * zeta > beta * plant.m else None
-        hi3 = T / (plant.c * y * C) if plant.c > 0 else None
-        if lo3 is None:
+        if not plant.c * zeta > beta * plant.m:
             continue
-        chi3 = (lo3 + hi3) / 2 if hi3 is not None else 2 * lo3
-        aux = Auxiliary(zeta=zeta, beta=beta, chi1=chi1, chi2=k1, chi3=chi3, chi4=chi4)
+        lo3 = beta * plant.c * y / (plant.c * zeta - beta * plant.m)
+        hi3 = T / (plant.c * y * C)
+        aux = point_at(cset, plant, gains, w, b, (lo3 + hi3) / 2)
         if check_point(cset, plant, gains, aux).ok:
             return aux
     return None
