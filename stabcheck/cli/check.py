@@ -8,11 +8,10 @@ from fractions import Fraction
 from typing import Any
 
 from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
-from stabcheck.model.conditions import CONDITIONS, condition_set, mode_warnings
+from stabcheck.model.conditions import CONDITIONS, ConditionSet, check_point, condition_set, mode_warnings
 from stabcheck.model.constants import LemmaConstants
 from stabcheck.model.params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
-from stabcheck.search.certify import OBJECTIVES, CertificationError, CheckResult, certify, check_point
-from stabcheck.search.programs import SolverError
+from stabcheck.search.certify import OBJECTIVES, CertificationError, CheckResult, certify, mode_constants
 
 EXAMPLES = """\
 examples:
@@ -25,7 +24,9 @@ examples:
   python -m stabcheck --gains paper --set k1=1.5 --set zeta=0.1 --set beta=0.05 \\
       --set chi1=0.3 --set chi2=2 --set chi3=5 --set chi4=0.5    check one given point exactly
 
-exit status: 0 feasible, 1 infeasible, 2 bad input or solver failure
+The verdict is the exact elimination's; the convex program adds the max-min margin
+(a solver failure loses only that, and the output says so).
+exit status: 0 feasible, 1 infeasible, 2 bad input
 """
 
 
@@ -46,15 +47,16 @@ def register(sub: Any, common_parser: Any) -> None:
 def run(args: argparse.Namespace) -> int:
 
     design, aux_values = resolve_design(args.gains, overrides_from(args))
+    cset = condition_set(args.mode)
     if aux_values:
         missing = [n for n in AUX_FIELDS if n not in aux_values]
         if missing:
             raise ParameterError(f"checking a given point needs all of {', '.join(AUX_FIELDS)}; "
                                  f"missing {', '.join(missing)}")
-        return _check_given_point(args, design, Auxiliary(**aux_values))
+        return _check_given_point(args, design, cset, Auxiliary(**aux_values))
     try:
-        result = certify(design, args.mode, args.objective)
-    except (SolverError, CertificationError) as exc:
+        result = certify(design, cset, args.objective)
+    except CertificationError as exc:  # an exact point contradicting the elimination: a bug, no verdict
         print(f"stabcheck: error: {exc}", file=sys.stderr)
         return EXIT_ERROR
     if args.json:
@@ -64,22 +66,23 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK if result.feasible else EXIT_FAIL
 
 
-def _check_given_point(args: argparse.Namespace, design: Any, aux: Auxiliary) -> int:
+def _check_given_point(args: argparse.Namespace, design: Any, cset: ConditionSet, aux: Auxiliary) -> int:
 
-    cset = condition_set(args.mode)
     pc = check_point(cset, design.plant, design.gains, aux)
     consts = LemmaConstants.at(cset.values(design.plant, design.gains, aux)) if pc.ok else None
     payload = {
-        "mode": args.mode, "verdict": "feasible" if pc.ok else "infeasible at this point",
+        "mode": cset.name, "verdict": "feasible" if pc.ok else "infeasible at this point",
         "min_slack": float(pc.min_slack), "slacks": {n: float(s) for n, s in pc.slacks.items()},
         "holds": pc.holds, "point": aux.to_dict(),
         "constants": None if consts is None else consts.to_dict(),
         "infeasible_subset": [], "note": "a given point: only this point was checked, no search",
+        "raw_exact": {n: f"{r.numerator}/{r.denominator}" for n, r in pc.raw.items()},
+        "mode_constants": mode_constants(cset, design.plant), "design": design.to_dict(),
     }
     if args.json:
         print_json(payload)
     else:
-        lines = [_header(design, args.mode), "", "given point: " + _point_line(aux), "",
+        lines = [_header(design, cset), "", "given point: " + _point_line(aux), "",
                  _slack_table(pc.slacks, pc.raw, pc.holds), ""]
         lines.append("verdict: FEASIBLE at this point (exact rational check)" if pc.ok else
                      "verdict: this point FAILS " + ", ".join(pc.failing())
@@ -98,14 +101,15 @@ def _point_line(aux: Auxiliary) -> str:
     return "  ".join(f"{k}={_fmt(v)}" for k, v in aux.as_fractions().items())
 
 
-def _header(design: Any, mode: str) -> str:
-    cset = condition_set(mode)
+def _header(design: Any, cset: ConditionSet) -> str:
     plant = "  ".join(f"{k}={_fmt(v)}" for k, v in design.plant.as_fractions().items())
     gains = "  ".join(f"{k}={_fmt(v)}" for k, v in design.gains.as_fractions().items())
     lines = [f"plant  ({design.source}): {plant}", f"gains  ({design.source}): {gains}",
-             f"mode: {mode} -- {cset.summary}"]
+             f"mode: {cset.name} -- {cset.summary}"]
+    C, y, omega = cset.coefficients(design.plant)
+    lines.append(f"  constants: C = {_fmt(C)}, y = {_fmt(y)}, omega = {_fmt(omega)} (exact values in --json)")
     lines += [f"  change: {c}" for c in cset.changes]
-    lines += [f"  WARNING: {w}" for w in mode_warnings(mode, design.plant)]
+    lines += [f"  WARNING: {w}" for w in mode_warnings(cset, design.plant)]
     return "\n".join(lines)
 
 
@@ -131,30 +135,39 @@ def _constants_table(consts: LemmaConstants) -> str:
 def render(result: CheckResult) -> str:
     """The human-readable report of a :class:`CheckResult`."""
     pc = result.point
-    lines = [_header(result.design, result.mode), f"objective: {result.objective}", ""]
-    lines.append(("best point" if result.feasible else "point of largest minimum slack")
-                 + " (rational): " + _point_line(pc.aux))
+    lines = [_header(result.design, result.condition_set), f"objective: {result.objective}", ""]
+    lines.append(("best point" if result.feasible else "reference point (some conditions fail, as they must)")
+                 + f" (rational; {result.point_source}): " + _point_line(pc.aux))
     lines += ["", _slack_table(pc.slacks, pc.raw, pc.holds), ""]
     lines.append("slacks are normalised: each condition divided by a positive constant of the plant and "
                  "gains (see stabcheck.model.conditions); > 0 (>= 0 for >=) means satisfied.")
-    lines.append(f"largest achievable minimum slack (convex program, lifted exact reformulation): "
-                 f"{result.solver_min_slack:.9g}")
+    if result.solver_min_slack is not None:
+        lines.append(f"largest achievable minimum slack (convex program, lifted exact reformulation): "
+                     f"{result.solver_min_slack:.9g}")
+    else:
+        lines.append(f"largest achievable minimum slack: unavailable ({result.solver.error})")
     lines.append("")
     red = result.reduction
     if result.feasible:
         lines.append(f"verdict: FEASIBLE in mode '{result.mode}'")
-        lines.append("certificate: the rational point above satisfies every condition in exact "
-                     "arithmetic (fractions.Fraction); minimum slack "
-                     f"{float(pc.min_slack):.9g}")
-        lines.append(f"cross-check: exact elimination agrees ({red.reason})")
+        lines.append(f"certificate: the exact elimination ({red.reason}), and the rational point above, "
+                     "at which every condition holds in exact arithmetic (fractions.Fraction); minimum "
+                     f"slack {float(pc.min_slack):.9g}")
         if result.constants is not None:
             lines += ["", _constants_table(result.constants)]
         if result.objective != "feasibility" and result.objective_value is not None:
             label = "decay rate sigma" if result.objective == "decay-rate" else "ultimate coefficient K"
             o = result.outer_search or {}
-            lines.append(f"\noptimised {label} = {float(result.objective_value):.9g} (exact at the point; "
-                         f"varpi searched on a {o.get('grid_points')}-point grid, refined; "
-                         f"solver value {o.get('solver_value', float('nan')):.9g})")
+            opt = result.optimum
+            side = "sup sigma <=" if result.objective == "decay-rate" else "inf K >="
+            lines.append(f"\noptimised {label} = {float(result.objective_value):.12g} (exact at the point)")
+            if opt is not None:
+                lines.append(f"  {side} {float(opt.bound):.12g} (relative gap {opt.relative_gap:.2g}; "
+                             f"branch and bound over varpi, {opt.intervals} intervals, bound checked "
+                             f"{'exactly' if opt.bound_exact else 'in floating point'})")
+            solver = o.get("solver_value")
+            lines.append("  convex program at the same varpi: "
+                         + (f"{solver:.12g}" if solver is not None else f"unavailable ({o.get('solver_error')})"))
     else:
         lines.append(f"verdict: INFEASIBLE in mode '{result.mode}' -- no zeta, beta, chi1..chi4 satisfy "
                      "(44)-(51) and Lemma 3 with these plant parameters and gains")
@@ -180,4 +193,5 @@ def render(result: CheckResult) -> str:
             lines.append("")
             lines.append("note: the paper states that its gains satisfy (44)-(51); with these numbers they "
                          "cannot, for any choice of the auxiliary parameters.")
+    lines += [f"note: {n}" for n in result.notes]
     return "\n".join(lines)

@@ -1,30 +1,36 @@
 """Certified verdicts along one or two parameters, and feasibility boundaries by bisection.
 
-Each sample gets a certified verdict: the feasibility program (built once,
-re-solved with new parameter values) proposes a point, which is rounded and
-checked exactly; otherwise the exact elimination of :mod:`stabcheck.search.reduction`
-certifies infeasibility.  The two must agree or :class:`CertificationError` is
-raised.  Between two samples with different verdicts the boundary is located
-by bisection on the exact elimination (a certified decision at every step) to
-an absolute tolerance of 1e-6.
+Every sample's verdict is the exact elimination's, computed for the whole sweep
+at once by :func:`stabcheck.search.scan.decide_batch` (floats where their
+rounding cannot matter, Fractions near the boundary).  A 1-D sweep also runs
+:func:`stabcheck.search.certify.certified_verdict` on each sample -- the routine
+``check`` uses -- for an exactly checked point and the solver's max-min margin;
+a 2-D map asks the solver for the margin only (``margins=False`` skips it).
+A failure at one sample (a solver error, say) is recorded with that sample and
+the sweep goes on; it never changes a verdict.  Between two samples with
+different verdicts the boundary is bisected with exact decisions
+(:func:`stabcheck.search.scan.bisect`) to an absolute tolerance of 1e-6.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from fractions import Fraction
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from stabcheck.model.conditions import ConditionSet, condition_set
-from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, ParameterError, Plant, to_fraction
-from stabcheck.search.certify import DENOMINATORS, CertificationError, check_point
-from stabcheck.search.programs import feasibility_program, rationalise
-from stabcheck.search.reduction import decide, witness
+from stabcheck.model.conditions import ConditionSet
+from stabcheck.model.params import Gains, ParameterError, Plant
+from stabcheck.search.certify import CertificationError, certified_verdict, resolve_mode
+from stabcheck.search.programs import SolverError, feasibility_program
+from stabcheck.search.scan import SWEEPABLE, boundaries_along, decide_batch, design_with
 
-SWEEPABLE = PLANT_FIELDS + GAIN_FIELDS
+BOUNDARY_TOLERANCE = 1e-6
+CERTIFICATION = ("every verdict: the exact elimination (floats only where their rounding error cannot "
+                 "change the sign, Fractions otherwise); feasible samples of a 1-D sweep also carry an "
+                 "exactly checked rational point")
 
 
 @dataclass(frozen=True)
@@ -33,11 +39,24 @@ class SampleVerdict:
 
     value: float
     feasible: bool
-    solver_min_slack: float
-    exact_min_slack: float | None  # at the verified point, when feasible
+    solver_min_slack: float | None
+    exact_min_slack: float | None  # at the exactly checked point, when feasible
+    error: str | None = None       # what failed at this sample (the verdict stands)
 
 
-def parse_range(text: str) -> np.ndarray:
+@dataclass(frozen=True)
+class SampleFailure:
+    """A failure at one sample: where, and what (never the verdict)."""
+
+    index: tuple[int, ...]
+    values: tuple[float, ...]
+    error: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"index": list(self.index), "values": list(self.values), "error": self.error}
+
+
+def parse_range(text: str) -> NDArray[np.float64]:
     """``START:STOP:COUNT`` -> COUNT evenly spaced values (inclusive)."""
     parts = text.split(":")
     if len(parts) != 3:
@@ -56,94 +75,67 @@ def parse_range(text: str) -> np.ndarray:
     return np.linspace(start, stop, count)
 
 
-def _with(plant: Plant, gains: Gains, name: str, value: float) -> tuple[Plant, Gains]:
-    exact = to_fraction(name, float(value))
-    if name in PLANT_FIELDS:
-        return plant.replace(**{name: exact}), gains
-    if name in GAIN_FIELDS:
-        return plant, gains.replace(**{name: exact})
-    raise ParameterError(f"--param: {name!r} cannot be swept; choose one of {', '.join(SWEEPABLE)}")
-
-
-def certified_sample(cset: ConditionSet, plant: Plant, gains: Gains) -> tuple[bool, float, float | None]:
-    """(feasible, solver t*, exact min slack at the verified point or None), certified."""
-    reduction = decide(cset, plant, gains)
-    solution = feasibility_program().solve(cset, plant, gains)
-    verified = None
-    if solution.min_slack > 0:
-        for denominator in DENOMINATORS:
-            aux = rationalise(solution.point, denominator)
-            if aux is not None:
-                check = check_point(cset, plant, gains, aux)
-                if check.ok:
-                    verified = check
-                    break
-    if verified is None and reduction.feasible:  # near a boundary: build the point from the elimination
-        aux = witness(cset, plant, gains)
-        verified = None if aux is None else check_point(cset, plant, gains, aux)
-    if (verified is not None) != reduction.feasible:
-        raise CertificationError(
-            f"solver point {'verified' if verified else 'not verified'} (t* = {solution.min_slack:.3g}) "
-            f"but the exact elimination says {'feasible' if reduction.feasible else 'infeasible'}")
-    return reduction.feasible, solution.min_slack, (None if verified is None else float(verified.min_slack))
-
-
-def bisect_boundary(cset: ConditionSet, plant: Plant, gains: Gains, name: str, lo: float, hi: float,
-                    tol: float = 1e-6) -> float:
-    """The verdict changes between lo and hi: locate the change to ``tol`` with exact decisions."""
-    def feasible(x: float) -> bool:
-        p, g = _with(plant, gains, name, x)
-        return decide(cset, p, g).feasible
-
-    f_lo = feasible(lo)
-    if feasible(hi) == f_lo:
-        raise ValueError("no verdict change between the two ends")
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if feasible(mid) == f_lo:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
+def _none_if_nan(x: float) -> float | None:
+    return None if x is None or not np.isfinite(x) else float(x)
 
 
 @dataclass(frozen=True)
 class Sweep1D:
-    mode: str
+    condition_set: ConditionSet
     param: str
-    values: np.ndarray
+    values: NDArray[np.float64]
     samples: list[SampleVerdict]
     boundary: list[float]
+    exact_decisions: int = 0
+
+    @property
+    def mode(self) -> str:
+        return self.condition_set.name
 
     @property
     def verdicts(self) -> list[str]:
         return ["feasible" if s.feasible else "infeasible" for s in self.samples]
+
+    @property
+    def failures(self) -> list[SampleFailure]:
+        return [SampleFailure((i,), (s.value,), s.error) for i, s in enumerate(self.samples) if s.error]
 
     def to_dict(self) -> dict[str, Any]:
         return {"mode": self.mode, "param": self.param, "values": [float(v) for v in self.values],
                 "verdicts": self.verdicts, "boundary": self.boundary,
                 "solver_min_slack": [s.solver_min_slack for s in self.samples],
                 "exact_min_slack": [s.exact_min_slack for s in self.samples],
-                "boundary_tolerance": 1e-6,
-                "certification": "feasible: rational point checked exactly; infeasible: exact elimination"}
+                "boundary_tolerance": BOUNDARY_TOLERANCE,
+                "failures": [f.to_dict() for f in self.failures],
+                "exact_decisions": self.exact_decisions,
+                "certification": CERTIFICATION}
 
 
 @dataclass(frozen=True)
 class Sweep2D:
-    mode: str
+    condition_set: ConditionSet
     params: tuple[str, str]
-    values: tuple[np.ndarray, np.ndarray]
-    feasible: np.ndarray          # shape (len(values[1]), len(values[0]))
-    solver_min_slack: np.ndarray  # same shape
+    values: tuple[NDArray[np.float64], NDArray[np.float64]]
+    feasible: NDArray[np.bool_]          # shape (len(values[1]), len(values[0]))
+    solver_min_slack: NDArray[np.float64]  # same shape; NaN where not computed or failed
     boundary: list[tuple[float, float]]  # (first-param boundary, second-param value)
+    failures: list[SampleFailure] = field(default_factory=list)
+    exact_decisions: int = 0
+
+    @property
+    def mode(self) -> str:
+        return self.condition_set.name
 
     def to_dict(self) -> dict[str, Any]:
         return {"mode": self.mode, "param": list(self.params),
                 "values": [[float(v) for v in self.values[0]], [float(v) for v in self.values[1]]],
                 "verdicts": [["feasible" if f else "infeasible" for f in row] for row in self.feasible],
                 "boundary": [list(b) for b in self.boundary],
-                "solver_min_slack": self.solver_min_slack.tolist(),
-                "boundary_tolerance": 1e-6,
+                "solver_min_slack": [[_none_if_nan(x) for x in row] for row in self.solver_min_slack],
+                "boundary_tolerance": BOUNDARY_TOLERANCE,
+                "failures": [f.to_dict() for f in self.failures],
+                "exact_decisions": self.exact_decisions,
+                "certification": CERTIFICATION,
                 "layout": "verdicts[i][j]: second param values[1][i], first param values[0][j]; "
                           "boundary: [first-param boundary, second-param value] pairs"}
 
@@ -151,48 +143,76 @@ class Sweep2D:
 Progress = Callable[[int, int], None]
 
 
-def sweep_1d(plant: Plant, gains: Gains, param: str, values: Sequence[float] | np.ndarray, mode: str = "paper",
-             progress: Progress | None = None) -> Sweep1D:
+def _check_param(name: str) -> None:
+    if name not in SWEEPABLE:
+        raise ParameterError(f"--param: {name!r} cannot be swept; choose one of {', '.join(SWEEPABLE)}")
+
+
+def sweep_1d(plant: Plant, gains: Gains, param: str, values: Sequence[float] | NDArray[np.float64],
+             mode: str | ConditionSet = "paper", progress: Progress | None = None,
+             margins: bool = True) -> Sweep1D:
     """Certified verdict at each value of ``param`` and every boundary between them."""
-    cset = condition_set(mode)
+    _check_param(param)
+    cset = resolve_mode(mode)
+    xs = np.asarray(values, dtype=float)
+    batch = decide_batch(cset, plant, gains, {param: xs})
     samples: list[SampleVerdict] = []
-    for i, value in enumerate(values):
-        p, g = _with(plant, gains, param, float(value))
-        feasible, t_star, exact = certified_sample(cset, p, g)
-        samples.append(SampleVerdict(float(value), feasible, t_star, exact))
+    for i, value in enumerate(xs):
+        feasible = bool(batch.feasible[i])
+        solver_t: float | None = None
+        exact: float | None = None
+        error: str | None = None
+        if margins:
+            try:
+                p, g = design_with(plant, gains, {param: float(value)})
+                v = certified_verdict(cset, p, g)
+                solver_t, error = v.solver.min_slack, v.solver.error
+                exact = float(v.point.min_slack) if v.feasible else None
+                if v.feasible != feasible:  # both are the exact elimination: cannot happen
+                    error, feasible = "the batch and the single decision disagree (kept the single one)", v.feasible
+            except (SolverError, CertificationError, ParameterError, ArithmeticError) as exc:
+                error = f"{type(exc).__name__}: {exc}"  # one sample's failure must not lose the sweep
+        samples.append(SampleVerdict(float(value), feasible, solver_t, exact, error))
         if progress:
-            progress(i + 1, len(values))
-    boundary = [bisect_boundary(cset, plant, gains, param, samples[i - 1].value, samples[i].value)
-                for i in range(1, len(samples)) if samples[i].feasible != samples[i - 1].feasible]
-    return Sweep1D(mode, param, np.asarray(values, dtype=float), samples, boundary)
+            progress(i + 1, len(xs))
+    flags = np.array([s.feasible for s in samples])
+    boundary = [b for _, _, b in boundaries_along(cset, plant, gains, param, xs, flags, tol=BOUNDARY_TOLERANCE)]
+    return Sweep1D(cset, param, xs, samples, boundary, int(batch.exact.sum()))
 
 
 def sweep_2d(plant: Plant, gains: Gains, params: tuple[str, str],
-             values: tuple[Sequence[float] | np.ndarray, Sequence[float] | np.ndarray], mode: str = "paper",
-             progress: Progress | None = None) -> Sweep2D:
+             values: tuple[Sequence[float] | NDArray[np.float64], Sequence[float] | NDArray[np.float64]],
+             mode: str | ConditionSet = "paper", progress: Progress | None = None,
+             margins: bool = True) -> Sweep2D:
     """Certified verdict on a grid of two parameters; boundaries along the first one."""
     if params[0] == params[1]:
         raise ParameterError("the two --param names must differ")
-    cset = condition_set(mode)
+    for name in params:
+        _check_param(name)
+    cset = resolve_mode(mode)
     xs, ys = np.asarray(values[0], float), np.asarray(values[1], float)
-    feasible = np.zeros((len(ys), len(xs)), dtype=bool)
-    slack = np.zeros((len(ys), len(xs)))
-    boundary: list[tuple[float, float]] = []
-    total, done = len(xs) * len(ys), 0
-    for i, yv in enumerate(ys):
-        p_row, g_row = _with(plant, gains, params[1], float(yv))
-        for j, xv in enumerate(xs):
-            p, g = _with(p_row, g_row, params[0], float(xv))
-            feasible[i, j], slack[i, j], _ = certified_sample(cset, p, g)
-            done += 1
+    X, Y = np.meshgrid(xs, ys)
+    batch = decide_batch(cset, plant, gains, {params[0]: X, params[1]: Y})
+    slack = np.full(X.shape, np.nan)
+    failures: list[SampleFailure] = []
+    total = X.size
+    if margins:
+        program = feasibility_program()
+        for done, (i, j) in enumerate(np.ndindex(X.shape), 1):
+            try:
+                p, g = design_with(plant, gains, {params[0]: X[i, j], params[1]: Y[i, j]})
+                slack[i, j] = program.solve(cset, p, g).min_slack
+            except (SolverError, ParameterError, ArithmeticError) as exc:
+                failures.append(SampleFailure((i, j), (float(X[i, j]), float(Y[i, j])), str(exc)))
             if progress:
                 progress(done, total)
-        for j in range(1, len(xs)):
-            if feasible[i, j] != feasible[i, j - 1]:
-                boundary.append((bisect_boundary(cset, p_row, g_row, params[0], float(xs[j - 1]),
-                                                 float(xs[j])), float(yv)))
-    return Sweep2D(mode, params, (xs, ys), feasible, slack, boundary)
+    elif progress:
+        progress(total, total)
+    edges = boundaries_along(cset, plant, gains, params[0], xs, batch.feasible, {params[1]: ys},
+                             tol=BOUNDARY_TOLERANCE)
+    boundary = [(b, float(ys[row])) for row, _, b in edges]
+    return Sweep2D(cset, params, (xs, ys), batch.feasible, slack, boundary, failures, int(batch.exact.sum()))
 
 
-__all__ = ["parse_range", "sweep_1d", "sweep_2d", "certified_sample", "bisect_boundary",
-           "Sweep1D", "Sweep2D", "SWEEPABLE", "Fraction"]
+__all__ = ["parse_range", "sweep_1d", "sweep_2d", "Sweep1D", "Sweep2D", "SampleVerdict", "SampleFailure",
+           "SWEEPABLE", "BOUNDARY_TOLERANCE"]

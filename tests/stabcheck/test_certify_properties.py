@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction as Fr
 
 import numpy as np
@@ -125,9 +126,9 @@ def _objective(cs, plant, g, aux, objective):
           PAPER_GAINS.replace(k1=Fr(2931, 1000), k2=Fr(657, 500), k3=Fr(4993, 500), k4=Fr(2873, 200))),
          "decay-rate", 0)
 def test_optimum_not_improved_by_perturbation(design, objective, seed):
-    """(v) Perturbing the certified optimum by relative 1e-6..1e-2 never beats the solver's
-    optimum by more than 1e-6 relative, and the certified (exactly checked) value is within
-    1e-4 of the solver's (what exact rounding may cost)."""
+    """(v) Perturbing the certified optimum by relative 1e-6..1e-2 never passes the certified bound
+    (sup sigma <= bound, inf K >= bound); the certified value is the exact value at its point and
+    within 1e-6 of the solver's optimum at the same varpi (the solver's own accuracy)."""
     mode, plant, g = design
     cs = condition_set(mode)
     if not decide(cs, plant, g).feasible:
@@ -135,10 +136,12 @@ def test_optimum_not_improved_by_perturbation(design, objective, seed):
     result = certify(Design(plant, g), mode, objective, with_iis=False, with_remedy=False)
     aux = result.point.aux
     best = _objective(cs, plant, g, aux, objective)
-    solver = result.outer_search["solver_value"]
-    solver = solver if objective == "decay-rate" else -solver
-    assert abs(float(best) - solver) <= 1e-4 * abs(solver), (float(best), solver)
     assert float(result.objective_value) == abs(float(best))
+    bound = result.optimum.bound if objective == "decay-rate" else -result.optimum.bound
+    assert best <= bound
+    solver = result.outer_search["solver_value"]
+    if solver is not None:
+        assert math.isclose(solver, float(result.objective_value), rel_tol=1e-6), (solver, float(best))
     rng = np.random.default_rng(seed)
     for scale in (1e-6, 1e-4, 1e-2):
         for _ in range(15):
@@ -146,8 +149,7 @@ def test_optimum_not_improved_by_perturbation(design, objective, seed):
             pert = Auxiliary(**{k: getattr(aux, k) * Fr(float(f)) for k, f in zip(AUX_FIELDS, factors, strict=True)})
             if not check_point(cs, plant, g, pert).ok:
                 continue
-            value = float(_objective(cs, plant, g, pert, objective))
-            assert value <= solver + 1e-6 * abs(solver), (scale, value, solver)
+            assert _objective(cs, plant, g, pert, objective) <= bound, scale
 
 
 # Found by hypothesis (thorough profile), fixed by scaling the lifted variables: the sharpened corner s = 0.2, c = 0.05,

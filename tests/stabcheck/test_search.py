@@ -186,26 +186,27 @@ OPT_CASES = [("sharpened", P, G), ("paper", P, G.replace(k1="1.5")), ("paper", P
 @pytest.mark.parametrize("case", range(len(OPT_CASES)))
 @pytest.mark.parametrize("objective", ["decay-rate", "bound"])
 def test_de_does_not_beat_the_certified_objective(case, objective):
-    """The certified sigma (K) must be at least (at most) what DE finds on the raw conditions,
-    up to 1e-3 relative, and DE must not beat the solver's optimum beyond 1e-6 relative.
+    """Differential evolution on the raw conditions (an optimiser that knows nothing of the
+    reduction) does not pass the certified bound (sup sigma <= bound, inf K >= bound) beyond its
+    float evaluation, and the certified value is at least (at most) what DE finds, to 1e-3.
 
     Regression: with k1 = 1.5 (paper mode) the bound objective reported K = 68.4 although
     K = 59.3645 is attainable (the outer search ranked varpi by zeta sigma3, not 1/K)."""
     mode, plant, g = OPT_CASES[case]
     cs = condition_set(mode)
     result = certify(Design(plant, g), mode, objective, with_iis=False, with_remedy=False)
-    assert result.feasible
+    assert result.feasible and result.optimum is not None
     certified = float(result.objective_value)
-    solver = result.outer_search["solver_value"]
+    bound = float(result.optimum.bound)
     de = _de_objective(cs, plant, g, objective, seed=case)
     assert de is not None
-    print(f"\n[DE {objective}] {mode:9s} k1={float(g.k1):<5g} certified={certified:.9g} "
-          f"solver={solver:.9g} DE={de:.9g}")
+    print(f"\n[DE {objective}] {mode:9s} k1={float(g.k1):<5g} certified={certified:.12g} "
+          f"bound={bound:.12g} DE={de:.12g}")
     if objective == "decay-rate":
-        assert de <= solver * (1 + 1e-6)
+        assert de <= bound * (1 + 1e-12)
         assert certified >= de * (1 - 1e-3)
     else:
-        assert de >= solver * (1 - 1e-6)
+        assert de >= bound * (1 - 1e-12)
         assert certified <= de * (1 + 1e-3)
 
 
