@@ -63,6 +63,27 @@ def test_resolve_equals_fresh_build():
                     assert math.isclose(a[0], b[0], rel_tol=1e-6), (objective, varpi, a[0], b[0])
 
 
+def test_direct_solve_equals_cvxpy_solve():
+    """Clarabel on the compiled data (the default path) gives cvxpy's problem.solve optimum."""
+    program = FeasibilityProgram()
+    for mode, plant, g in DESIGNS:
+        cs = condition_set(mode)
+        a = program.solve(cs, plant, g)
+        b = program.solve(cs, plant, g, via_cvxpy=True)
+        # (the maximisers need not be unique, so only the optimum is compared)
+        assert math.isclose(a.min_slack, b.min_slack, rel_tol=1e-7, abs_tol=1e-9), (mode, a.min_slack, b.min_slack)
+    for objective in ("decay-rate", "bound"):
+        rate = RateProgram(objective)
+        for mode, plant, g in DESIGNS:
+            cs = condition_set(mode)
+            for varpi in (0.1, 0.5, 0.85):
+                a = rate.solve(cs, plant, g, varpi)
+                b = rate.solve(cs, plant, g, varpi, via_cvxpy=True)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert math.isclose(a[0], b[0], rel_tol=1e-7), (objective, varpi, a[0], b[0])
+
+
 def test_cached_program_is_built_once():
     assert feasibility_program() is feasibility_program(CONDITION_NAMES)
     assert feasibility_program(("(47)",)) is feasibility_program(("(47)",))
