@@ -63,6 +63,27 @@ def test_resolve_equals_fresh_build():
                     assert math.isclose(a[0], b[0], rel_tol=1e-6), (objective, varpi, a[0], b[0])
 
 
+def test_direct_solve_equals_cvxpy_solve():
+    """Clarabel on the compiled data (the default path) gives cvxpy's problem.solve optimum."""
+    program = FeasibilityProgram()
+    for mode, plant, g in DESIGNS:
+        cs = condition_set(mode)
+        a = program.solve(cs, plant, g)
+        b = program.solve(cs, plant, g, via_cvxpy=True)
+        # (the maximisers need not be unique, so only the optimum is compared)
+        assert math.isclose(a.min_slack, b.min_slack, rel_tol=1e-7, abs_tol=1e-9), (mode, a.min_slack, b.min_slack)
+    for objective in ("decay-rate", "bound"):
+        rate = RateProgram(objective)
+        for mode, plant, g in DESIGNS:
+            cs = condition_set(mode)
+            for varpi in (0.1, 0.5, 0.85):
+                a = rate.solve(cs, plant, g, varpi)
+                b = rate.solve(cs, plant, g, varpi, via_cvxpy=True)
+                assert (a is None) == (b is None)
+                if a is not None:
+                    assert math.isclose(a[0], b[0], rel_tol=1e-7), (objective, varpi, a[0], b[0])
+
+
 def test_cached_program_is_built_once():
     assert feasibility_program() is feasibility_program(CONDITION_NAMES)
     assert feasibility_program(("(47)",)) is feasibility_program(("(47)",))
@@ -77,16 +98,9 @@ def _float_values(cs, plant, g):
 def _vector_slacks(base, X):
     """Normalised slacks of stabcheck.model.conditions at the columns of X (log-parameters, 6 x n).
 
-    The condition objects are evaluated on numpy arrays directly; only Lemma 3's raw
-    value uses the Python min of two numbers, so it is vectorised here the same way."""
+    The condition objects are evaluated on numpy arrays directly."""
     v = dataclasses.replace(base, **dict(zip(NAMES, np.exp(X), strict=True)))
-    rows = []
-    for c in CONDITIONS:
-        if c.name == "lemma3":
-            rows.append(np.minimum(v.omega * v.beta, v.zeta - v.omega * v.beta) / c.scale(v))
-        else:
-            rows.append(np.broadcast_to(c.slack(v), X.shape[1:]))
-    return np.vstack(rows)
+    return np.vstack([np.broadcast_to(c.slack(v), X.shape[1:]) for c in CONDITIONS])
 
 
 def _scalar_min_slack(base, x):
@@ -193,26 +207,27 @@ OPT_CASES = [("sharpened", P, G), ("paper", P, G.replace(k1="1.5")), ("paper", P
 @pytest.mark.parametrize("case", range(len(OPT_CASES)))
 @pytest.mark.parametrize("objective", ["decay-rate", "bound"])
 def test_de_does_not_beat_the_certified_objective(case, objective):
-    """The certified sigma (K) must be at least (at most) what DE finds on the raw conditions,
-    up to 1e-3 relative, and DE must not beat the solver's optimum beyond 1e-6 relative.
+    """Differential evolution on the raw conditions (an optimiser that knows nothing of the
+    reduction) does not pass the certified bound (sup sigma <= bound, inf K >= bound) beyond its
+    float evaluation, and the certified value is at least (at most) what DE finds, to 1e-3.
 
     Regression: with k1 = 1.5 (paper mode) the bound objective reported K = 68.4 although
     K = 59.3645 is attainable (the outer search ranked varpi by zeta sigma3, not 1/K)."""
     mode, plant, g = OPT_CASES[case]
     cs = condition_set(mode)
     result = certify(Design(plant, g), mode, objective, with_iis=False, with_remedy=False)
-    assert result.feasible
+    assert result.feasible and result.optimum is not None
     certified = float(result.objective_value)
-    solver = result.outer_search["solver_value"]
+    bound = float(result.optimum.bound)
     de = _de_objective(cs, plant, g, objective, seed=case)
     assert de is not None
-    print(f"\n[DE {objective}] {mode:9s} k1={float(g.k1):<5g} certified={certified:.9g} "
-          f"solver={solver:.9g} DE={de:.9g}")
+    print(f"\n[DE {objective}] {mode:9s} k1={float(g.k1):<5g} certified={certified:.12g} "
+          f"bound={bound:.12g} DE={de:.12g}")
     if objective == "decay-rate":
-        assert de <= solver * (1 + 1e-6)
+        assert de <= bound * (1 + 1e-12)
         assert certified >= de * (1 - 1e-3)
     else:
-        assert de >= solver * (1 - 1e-6)
+        assert de >= bound * (1 - 1e-12)
         assert certified <= de * (1 + 1e-3)
 
 
