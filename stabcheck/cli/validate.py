@@ -10,21 +10,22 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from sim import Grid
-from sim.scheme import check_stability
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
 from stabcheck.cli.progress import Progress
 from stabcheck.model.params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction
 from stabcheck.report.validation_figures import plot_validation
-from stabcheck.validation.cases import Case, draw_cases, paper_case
-from stabcheck.validation.falsify import falsify
-from stabcheck.validation.validate import (
-    NOT_APPLICABLE,
-    RunSettings,
-    choose_point,
-    validate_case,
-    validate_many,
-)
+from stabcheck.validation.cases import Case, paper_case
+from stabcheck.validation.draw import draw_cases, fresh_seed
+from stabcheck.validation.falsify import DEFAULT_OPTIMISER, OPTIMISERS, falsify
+from stabcheck.validation.point import choose_point, resolve_conditions
+from stabcheck.validation.result import ValidationResult
+from stabcheck.validation.runner import validate_case
+from stabcheck.validation.simulation import REFUSALS, RunSettings
+from stabcheck.validation.summary import ExamplesSummary, summarise_examples
+from stabcheck.validation.verdicts import HOLDS, VIOLATED
+
+#: exit status when no check is violated but some applicable check is undecided
+EXIT_UNDECIDED = 3
 
 EXAMPLES = """\
 examples:
@@ -34,14 +35,21 @@ examples:
   python -m stabcheck validate --gains paper --mode sharpened --point \\
       zeta=0.1,beta=0.05,chi1=0.3,chi2=3,chi3=40,chi4=0.3          another auxiliary point
   python -m stabcheck validate --gains paper --search 100       falsification (dual annealing)
-  python -m stabcheck validate --gains paper --examples 50      hypothesis-drawn cases, summarised
+  python -m stabcheck validate --gains paper --examples 50      50 drawn cases (seed 0), summarised
   python -m stabcheck validate --gains paper --replay 0.5,0.1,...   replay a case vector (or JSON)
+  python -m stabcheck validate --gains paper --set B=0.2 --p0-scale 0.5   p(z,0) = 0.05 z, said so
   python -m stabcheck validate --gains paper --mode sharpened --plot figures/
 
 Checks: |p(s,t)| < B, |u| <= uM (57), ub and x bounded; with a valid auxiliary point also
-(36), (54), (55), (56), (60) and (61).  A violated inequality is re-run with dt and dz halved
-and called a counterexample only if the violation survives.
-exit status: 0 every check that applies holds, 1 a check fails, 2 bad input
+(36), (54), (55), (56), (60) and (61).  Each check's verdict: holds (its margin exceeds its
+error estimate at every instant), violated (the margin is below minus its error estimate and
+refinement, dt and dz halved twice and compared at the same instant, confirms it), or
+undecided (anything else: a margin inside its error estimate, a violation that refinement
+neither confirms nor dismisses, or one whose refined run stops before reaching it).
+The default case is Section IV's p(z,0) = 0.1 z, d(t) = 0.1 sin(2t); a design on which it
+violates |p(s,0)| < B or |d| <= D is refused (exit 2) unless --p0-scale rescales p(z,0).
+exit status: 0 every check that applies holds, 1 a check is violated, 3 none is violated but
+some check is undecided, 2 bad input
 """
 
 
@@ -66,6 +74,9 @@ def register(sub: Any, common_parser: Any) -> None:
                      help="let the controller's p_tt'(s,t) estimate use the true d(t)")
     sim.add_argument("--no-disturbance", action="store_true",
                      help="d(t) = 0 instead of the paper's 0.1 sin(2t) (for the default case)")
+    sim.add_argument("--p0-scale", type=float, default=1.0, metavar="F",
+                     help="multiply p(z,0) by F (the one explicit rescaling of the initial deflection; printed "
+                          "and stored; default 1)")
     sim.add_argument("--pddot", "--pddot-estimate", dest="pddot_estimate", choices=("model", "difference"), default="model",
                      help="how the controller obtains p_tt'(s,t) in (20) (default model)")
     val = parser.add_argument_group("validation")
@@ -74,20 +85,26 @@ def register(sub: Any, common_parser: Any) -> None:
     val.add_argument("--objective", choices=("decay-rate", "feasibility", "bound"), default="decay-rate",
                      help="which certified optimum is the default point (default decay-rate)")
     val.add_argument("--no-refine", action="store_true",
-                     help="do not re-run violations with dt and dz halved (verdicts stay 'violated')")
+                     help="do not refine violations (they stay 'undecided': a violation needs refinement)")
+    val.add_argument("--no-convergence", action="store_true",
+                     help="do not attach the simulator's convergence study to a refined run")
     val.add_argument("--replay", metavar="VECTOR|JSON|FILE",
                      help="the case to run: a case vector (comma-separated), a case as JSON, or a "
                           "--json output file of a search (its worst case)")
     val.add_argument("--search", type=int, metavar="N", help="falsification: N simulations of a global search")
-    val.add_argument("--optimiser", "--optimizer", dest="optimiser", default="dual-annealing",
-                     choices=("dual-annealing", "cma", "random"), help="search method (default dual-annealing)")
+    val.add_argument("--optimiser", "--optimizer", dest="optimiser", default=DEFAULT_OPTIMISER,
+                     choices=OPTIMISERS, help=f"search method (default {DEFAULT_OPTIMISER}; random is the baseline)")
     val.add_argument("--target", action="append", metavar="CHECK",
                      help="search: minimise only this check's relative margin, e.g. '(54)' (repeatable; "
                           "default every check that applies except the saturation)")
-    val.add_argument("--seed", type=int, default=0, help="seed of the search (default 0)")
-    val.add_argument("--examples", type=int, metavar="N", help="validate N hypothesis-drawn cases and summarise")
+    val.add_argument("--seed", type=int, default=None,
+                     help="seed of the search and of the --examples draw (default 0; with --profile thorough a "
+                          "fresh seed, printed)")
+    val.add_argument("--examples", type=int, metavar="N",
+                     help="validate N drawn cases and summarise (the same cases for the same seed and N)")
     val.add_argument("--profile", choices=("ci", "thorough"), default="ci",
-                     help="hypothesis profile of --examples (ci: derandomised; default ci)")
+                     help="--examples draw: ci uses --seed (default 0), thorough a fresh seed unless --seed is "
+                          "given; either way the seed is printed and stored (default ci)")
     val.add_argument("--margin", type=float, default=0.05,
                      help="relative margin to B of drawn/searched initial shapes (default 0.05)")
     val.add_argument("--velocity-scale", type=float, default=0.1,
@@ -165,7 +182,7 @@ def _replay_prefix(args: argparse.Namespace) -> str:
         parts += ["--omega-x", repr(args.omega_x)]
     for flag, value, default in (("--t-end", args.t_end, 20.0), ("--dt", args.dt, 1e-4), ("--dz", args.dz, 0.05),
                                  ("--store-every", args.store_every, 10), ("--margin", args.margin, 0.05),
-                                 ("--velocity-scale", args.velocity_scale, 0.1)):
+                                 ("--velocity-scale", args.velocity_scale, 0.1), ("--p0-scale", args.p0_scale, 1.0)):
         if value != default:
             parts += [flag, repr(value)]
     if args.objective != "decay-rate":
@@ -177,8 +194,12 @@ def _replay_prefix(args: argparse.Namespace) -> str:
     return " ".join(shlex.quote(p) for p in parts)
 
 
-def run(args: argparse.Namespace) -> int:
+def exit_status(status: str) -> int:
+    """0 holds, 1 violated, 3 undecided."""
+    return EXIT_OK if status == HOLDS else EXIT_FAIL if status == VIOLATED else EXIT_UNDECIDED
 
+
+def run(args: argparse.Namespace) -> int:
     modes = [x for x in ("search", "examples", "replay") if getattr(args, x) is not None]
     if len(modes) > 1:
         raise CommandError("give at most one of --search, --examples and --replay")
@@ -186,63 +207,79 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--store-every must be a positive integer")
     if not 0.0 < args.margin < 1.0:
         raise CommandError("--margin must lie in (0, 1)")
+    if not (math.isfinite(args.p0_scale) and args.p0_scale >= 0):
+        raise CommandError("--p0-scale must be a finite number >= 0")
     design, aux_values = resolve_design(args.gains, overrides_from(args))
     if args.omega_x is not None:
         design = Design(design.plant, design.gains.replace(omega_x=args.omega_x), design.source)
     point = dict(aux_values)
     if args.point:
         point.update(_parse_point(args.point))
-    settings = RunSettings(t_end=args.t_end, dt=args.dt, dz=args.dz, store_every=args.store_every,
-                           controller_uses_d=args.controller_uses_d, pddot_estimate=args.pddot_estimate)
-    _check_settings(design, settings)
-    choice = choose_point(design, args.mode, point or None, args.objective)
+    try:
+        settings = RunSettings(t_end=args.t_end, dt=args.dt, dz=args.dz, store_every=args.store_every,
+                               controller_uses_d=args.controller_uses_d, pddot_estimate=args.pddot_estimate)
+    except ValueError as exc:
+        raise CommandError(str(exc).replace("RunSettings.", "--").replace("_", "-")) from None
+    conditions = resolve_conditions(args.mode)
     prefix = _replay_prefix(args)
-
-    if args.search is not None:
-
-        progress = Progress("search", enabled=not args.quiet)
-        found = falsify(design, choice, settings, args.search, optimiser=args.optimiser, seed=args.seed,
-                        margin=args.margin, velocity_scale=args.velocity_scale, replay_prefix=prefix,
-                        targets=tuple(args.target) if args.target else None,
-                        progress=progress)
-        result = replace(found.validation, worst_case=found.to_dict(), replay=found.replay_command)
-    elif args.examples is not None:
-        return _run_examples(args, design, choice, settings)
-    else:
-        if args.replay is not None:
-            case = _load_case(args.replay, args.margin, args.velocity_scale)
-        else:
-            case = replace(paper_case(), x0=float(args.x0), ub0_fraction=float(args.ub0) / float(design.gains.uM))
-            if args.no_disturbance:
-                case = replace(case, disturbance=replace(case.disturbance, level=0.0))
-        result = validate_case(design, choice, case, settings, refine=not args.no_refine)
-        if args.replay is None:
-            result = replace(result, replay=prefix + (f" --x0 {args.x0!r}" if args.x0 else "")
-                             + (f" --ub0 {args.ub0!r}" if args.ub0 else "")
-                             + (" --no-disturbance" if args.no_disturbance else ""))
+    try:
+        choice = choose_point(design, conditions, point or None, args.objective)
+        if args.examples is not None:
+            summary = _examples(args, design, choice, settings, prefix)
+            if args.json:
+                print_json(summary.to_dict())
+            else:
+                print(render_examples(summary))
+            return exit_status(summary.status)
+        result = _single(args, design, choice, settings, prefix)
+    except REFUSALS as exc:
+        raise CommandError(str(exc)) from None
     if args.plot:
-
         plot_validation(result, args.plot)
     if args.json:
         print_json(result.to_dict())
     else:
         print(render(result))
-    return EXIT_OK if result.passed else EXIT_FAIL
+    return exit_status(result.status)
 
 
-def _check_settings(design: Design, settings: Any) -> None:
+def _single(args: argparse.Namespace, design: Design, choice: Any, settings: RunSettings,
+            prefix: str) -> ValidationResult:
+    """The search's worst case, a replayed case, or the default case, validated with refinement."""
+    convergence = not args.no_convergence
+    if args.search is not None:
+        progress = Progress("search", enabled=not args.quiet)
+        found = falsify(design, choice, settings, args.search, optimiser=args.optimiser,
+                        seed=0 if args.seed is None else args.seed, margin=args.margin,
+                        velocity_scale=args.velocity_scale, replay_prefix=prefix,
+                        targets=tuple(args.target) if args.target else None, convergence=convergence,
+                        progress=progress)
+        return found.result()
+    if args.replay is not None:
+        case = _load_case(args.replay, args.margin, args.velocity_scale)
+        if args.p0_scale != 1.0:
+            case = replace(case, deflection_factor=args.p0_scale)
+        return validate_case(design, choice, case, settings, refine=not args.no_refine, convergence=convergence)
+    case = replace(paper_case(float(design.plant.s)), x0=float(args.x0),
+                   ub0_fraction=float(args.ub0) / float(design.gains.uM), deflection_factor=args.p0_scale)
+    if args.no_disturbance:
+        case = replace(case, disturbance=replace(case.disturbance, level=0.0))
+    result = validate_case(design, choice, case, settings, refine=not args.no_refine, convergence=convergence)
+    return replace(result, replay=prefix + (f" --x0 {args.x0!r}" if args.x0 else "")
+                   + (f" --ub0 {args.ub0!r}" if args.ub0 else "")
+                   + (" --no-disturbance" if args.no_disturbance else ""))
 
-    for name in ("t_end", "dt", "dz"):
-        value = getattr(settings, name)
-        if not (math.isfinite(value) and value > 0):
-            raise CommandError(f"--{name.replace('_', '-')} must be a positive number, got {value!r}")
-    try:
 
-        pf = design.plant.as_floats()
-        check_stability(Grid(pf["s"], settings.dz), pf["m"], pf["T"], pf["M"], settings.dt)
-        check_stability(Grid(pf["s"], settings.dz / 2), pf["m"], pf["T"], pf["M"], settings.dt / 2)
-    except ValueError as exc:
-        raise CommandError(str(exc)) from None
+def _examples(args: argparse.Namespace, design: Design, choice: Any, settings: RunSettings,
+              prefix: str) -> ExamplesSummary:
+    if args.examples < 1:
+        raise CommandError(f"--examples needs a positive count, got {args.examples}")
+    seed = args.seed if args.seed is not None else (fresh_seed() if args.profile == "thorough" else 0)
+    cases = [replace(c, deflection_factor=args.p0_scale) for c in
+             draw_cases(args.examples, seed, margin=args.margin, velocity_scale=args.velocity_scale)]
+    progress = Progress("examples", enabled=not args.quiet)
+    return summarise_examples(design, choice, cases, settings, seed=seed, profile=args.profile,
+                              refine=not args.no_refine, replay_prefix=prefix, progress=progress)
 
 
 def _fmt(x: Any) -> str:
@@ -252,15 +289,15 @@ def _fmt(x: Any) -> str:
     return f"{x:.6g}" if math.isfinite(x) else str(x)
 
 
-def render(result: Any) -> str:
-    """The human-readable report of a :class:`stabcheck.validation.validate.ValidationResult`."""
+def render(result: ValidationResult) -> str:
+    """The human-readable report of a :class:`stabcheck.validation.result.ValidationResult`."""
     d = result.design
     ch = result.choice
     run = result.run
     lines = [f"design ({d.source}): " + "  ".join(f"{k}={float(v):g}" for k, v in
                                                   {**d.plant.as_fractions(), **d.gains.as_fractions()}.items()),
              f"mode: {result.mode}"]
-    if ch.valid:
+    if ch.valid and ch.aux is not None and ch.constants is not None:
         lines.append(f"auxiliary point ({ch.source}): "
                      + "  ".join(f"{k}={float(v):.6g}" for k, v in ch.aux.as_fractions().items()))
         c = ch.constants.to_dict()
@@ -269,25 +306,19 @@ def render(result: Any) -> str:
     else:
         lines.append(f"NO VALID LYAPUNOV CONSTANTS: {ch.reason}")
         lines.append("only the checks that need no constants are made: |p(s,t)| < B, |u| <= uM, ub and x bounded")
+    if result.initial is not None:
+        lines.append(result.initial.sentence())
     lines.append(f"run: t_end={run['t_end']:g} s, dt={run['dt']:g}, dz={run['dz']:g}, stored every "
-                 f"{run['store_every']} levels; omega_x={run['omega_x']:g}, x0={run['x0']:g}, ub0={run['ub0']:g}; "
+                 f"{run['store_every']} levels; omega_x={run['omega_x']:g}; "
                  f"{run['stop_reason']} at t = {run['stop_time']:.6g} s")
     lines.append("")
-    lines.append(f"{'check':<12} {'margin':>12} {'relative':>10} {'worst t':>9} {'worst z':>8}  verdict")
+    lines.append(f"{'check':<12} {'margin':>12} {'error est.':>11} {'relative':>10} {'worst t':>9} {'worst z':>8}  "
+                 "verdict")
     for c in result.checks:
-        lines.append(f"{c.name:<12} {_fmt(c.margin):>12} {_fmt(c.relative_margin):>10} {_fmt(c.worst_time):>9} "
-                     f"{_fmt(c.worst_z):>8}  {c.verdict}")
-    details = [(c.name, c.detail) for c in result.checks
-               if c.detail and c.verdict not in ("not applicable",) and (c.fails or "refined" in c.detail
-                                                                         or c.name.endswith("bounded"))]
-    if details:
-        lines.append("")
-        lines += [f"  {name}: {text}" for name, text in details]
-    if result.bound61 is not None:
-        b = result.bound61
-        lines.append("")
-        lines.append(f"bound (61): R(0) = {b['t0']:.6g} m, over the horizon {b['min']:.6g} .. {b['max']:.6g} m "
-                     f"(t -> oo with rho = rho0 and no H(0): {b['ultimate']:.6g} m)")
+        lines.append(f"{c.name:<12} {_fmt(c.margin):>12} {_fmt(c.error_estimate):>11} {_fmt(c.relative_margin):>10} "
+                     f"{_fmt(c.worst_time):>9} {_fmt(c.worst_z):>8}  {c.verdict}")
+    lines.append("")
+    lines += [f"  {c.name}: {c.verdict}: {c.reason}" for c in result.checks if c.applicable]
     for note in result.notes:
         lines.append(f"note: {note}")
     conv = (result.refinement or {}).get("convergence")
@@ -304,69 +335,34 @@ def render(result: Any) -> str:
         lines.append("")
         lines.append(f"replay: {result.replay}")
     lines.append("")
-    failed = result.failed
-    lines.append("verdict: every check that applies HOLDS" if not failed else
-                 "verdict: FAILS " + ", ".join(f"{c.name} ({c.verdict})" for c in failed))
+    status = result.status
+    if status == HOLDS:
+        lines.append("verdict: every check that applies HOLDS (exit status 0)")
+    elif status == VIOLATED:
+        lines.append("verdict: VIOLATED: " + ", ".join(c.name for c in result.failed) + " (exit status 1)")
+    else:
+        lines.append("verdict: UNDECIDED: " + ", ".join(c.name for c in result.undecided)
+                     + f" (no check is violated; exit status {EXIT_UNDECIDED})")
     return "\n".join(lines)
 
 
-def _run_examples(args: argparse.Namespace, design: Design, choice: Any, settings: Any) -> int:
-
-    cases = draw_cases(args.examples, args.profile, margin=args.margin, velocity_scale=args.velocity_scale)
-    progress = Progress("examples", enabled=not args.quiet)
-    results = validate_many(design, choice, cases, settings,
-                            progress=progress)
-    names = [c.name for c in results[0].checks]
-    summary: list[dict[str, Any]] = []
-    for name in names:
-        checks = [r.check(name) for r in results]
-        applicable = [(c, r) for c, r in zip(checks, results, strict=False) if c.verdict != NOT_APPLICABLE]
-        if not applicable:
-            summary.append({"name": name, "applicable": 0, "holds": 0, "violated": 0, "worst_margin": None,
-                            "worst_relative_margin": None, "worst_example": None, "verdict": NOT_APPLICABLE})
-            continue
-        worst_c, worst_r = min(applicable, key=lambda cr: cr[0].relative_margin
-                               if math.isfinite(cr[0].relative_margin) else -math.inf)
-        k = results.index(worst_r)
-        violated = sum(1 for c, _ in applicable if c.fails)
-        entry = {"name": name, "applicable": len(applicable), "holds": len(applicable) - violated,
-                 "violated": violated, "worst_margin": worst_c.margin if math.isfinite(worst_c.margin) else None,
-                 "worst_relative_margin": worst_c.relative_margin if math.isfinite(worst_c.relative_margin)
-                 else None, "worst_time": worst_c.worst_time, "worst_example": k,
-                 "verdict": "holds" if violated == 0 else "violated"}
-        summary.append(entry)
-    # refine the worst example of each violated check, once per example
-    refined: dict[int, Any] = {}
-    for entry in summary:
-        k_worst = entry["worst_example"]
-        if entry["verdict"] == "violated" and k_worst is not None and not args.no_refine:
-            k = int(str(k_worst))
-            if k not in refined:
-                refined[k] = validate_case(design, choice, Case.from_dict(results[k].case or {}), settings,
-                                           refine=True)
-            entry["worst_example_verdict"] = refined[k].check(entry["name"]).verdict
-    prefix = _replay_prefix(args)
-    payload = {"mode": args.mode, "point": None if choice.aux is None else choice.aux.to_dict(),
-               "constants_valid": choice.valid, "no_constants_reason": choice.reason,
-               "constants": None if choice.constants is None else choice.constants.to_dict(),
-               "examples": len(results), "profile": args.profile, "checks": summary,
-               "passed_examples": sum(1 for r in results if r.passed),
-               "replays": {str(k): prefix + " --replay " + shlex.quote(json.dumps(results[k].case))
-                           for k in sorted({e["worst_example"] for e in summary if e["worst_example"] is not None})}}
-    if args.json:
-        print_json(payload)
-    else:
-        lines = [f"mode: {args.mode}; {len(results)} hypothesis-drawn cases (profile {args.profile}); "
-                 f"{payload['passed_examples']} pass every check that applies"]
-        if not choice.valid:
-            lines.append(f"NO VALID LYAPUNOV CONSTANTS: {choice.reason}")
-        lines.append(f"{'check':<12} {'holds':>6} {'fails':>6} {'worst rel. margin':>18} {'example':>8}  "
-                     "worst example after refinement")
-        for e in summary:
-            lines.append(f"{e['name']:<12} {e['holds']:>6} {e['violated']:>6} {_fmt(e['worst_relative_margin']):>18} "
-                         f"{_fmt(e['worst_example']):>8}  {e.get('worst_example_verdict', '')}")
-        lines.append("")
-        for k, cmd in payload["replays"].items():
-            lines.append(f"replay example {k}: {cmd}")
-        print("\n".join(lines))
-    return EXIT_OK if all(e["violated"] == 0 for e in summary) else EXIT_FAIL
+def render_examples(summary: ExamplesSummary) -> str:
+    """The human-readable summary of ``--examples``."""
+    lines = [f"mode: {summary.choice.mode}; {summary.examples} drawn cases (seed {summary.seed}, profile "
+             f"{summary.profile}); {summary.passed_examples} pass every check that applies"]
+    if not summary.choice.valid:
+        lines.append(f"NO VALID LYAPUNOV CONSTANTS: {summary.choice.reason}")
+    lines.append(f"{'check':<12} {'holds':>6} {'undec.':>6} {'cand.':>6} {'worst rel. margin':>18} {'example':>8}  "
+                 "worst candidate after refinement -> verdict")
+    for e in summary.checks:
+        lines.append(f"{e.name:<12} {e.holds:>6} {e.undecided:>6} {e.candidates:>6} "
+                     f"{_fmt(e.worst_relative_margin):>18} {_fmt(e.worst_example):>8}  "
+                     f"{e.worst_example_verdict or '-'} -> {e.verdict}")
+    lines.append("(cand.: a violation beyond the error estimate on the base run, refined only for the worst case)")
+    lines.append("")
+    for k, cmd in summary.replays.items():
+        lines.append(f"replay example {k}: {cmd}")
+    lines.append("")
+    status = summary.status
+    lines.append(f"verdict: {status.upper()} (exit status {exit_status(status)})")
+    return "\n".join(lines)

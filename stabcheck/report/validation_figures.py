@@ -1,7 +1,8 @@
-"""Figures of a :class:`stabcheck.validation.validate.ValidationResult` (matplotlib, Agg backend).
+"""Figures of a :class:`stabcheck.validation.result.ValidationResult` (matplotlib, Agg backend).
 
-Consumes the result object only: max_z |p(z,t)| against the (61) envelope, H(t)
-against (55)/(56), |p(s,t)| against B, and the relative margins over time.
+Consumes the result object only: max_z |p(z,t)| against the (61) envelope and B, H(t)
+against (55)/(56), |p(s,t)| against B, and each check's relative margin over time with
+its error estimate (the band where the verdict is undecided).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, s["max_abs_p"], label="max$_z$ |p(z,t)|")
+    ax.axhline(B, color="k", linestyle=":", label="B (above it (61) is vacuous)")
     if "bound61" in s:
         ax.plot(t, s["bound61"], label="(61) with rho(t) of (56)")
         ax.plot(t, s["bound60"], "--", label="(60): sqrt(2s H/(zeta sigma1 T))")
@@ -73,14 +75,18 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
     written.append(_save(fig, out / FIGURES[2], plt))
 
     fig, ax = plt.subplots(figsize=(7, 4))
-    for key, values in s.items():
-        if key.startswith("margin:"):
-            times = s["t_mid"] if len(values) == len(s.get("t_mid", ())) and len(values) != len(t) else t
-            ax.plot(times, np.clip(values, -1.0, 1.0), label=key.split(":", 1)[1], lw=0.8)
+    for name, m in result.margins.items():
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = np.where(m.scale > 0, m.scale, 1.0)
+            rel = np.clip(np.where(np.isfinite(m.margin), m.margin / scale, -1.0), -1.0, 1.0)
+            err = np.clip(m.error / scale, 0.0, 2.0)
+        line, = ax.plot(m.t, rel, label=name, lw=0.8)
+        ax.fill_between(m.t, np.clip(rel - err, -1, 1), np.clip(rel + err, -1, 1), color=line.get_color(),
+                        alpha=0.15, lw=0)
     ax.axhline(0.0, color="k", lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("relative margin (clipped to [-1, 1])")
-    ax.set_title(f"margins over time (< 0: violated), {title}")
+    ax.set_title(f"margins over time with error bands (< 0: violated), {title}")
     ax.legend(fontsize=7, ncol=2)
     written.append(_save(fig, out / FIGURES[3], plt))
     return written

@@ -1,25 +1,31 @@
-"""Initial conditions, disturbances and design perturbations: one parameterisation, two users.
+"""Initial conditions, disturbances and design perturbations: one parameterisation, three users.
 
 A :class:`Case` is everything a closed-loop run needs besides the plant and the
 gains: the initial deflection p(z,0), the initial velocity p_t(z,0), the tip
 disturbance d(t) and the controller's initial states x(0), ub(0).  It is built
 from a flat parameter vector (:meth:`Case.from_vector`, bounds in
-:data:`VECTOR_BOUNDS`), so that the hypothesis strategies of this module and the
-global search of :mod:`stabcheck.falsify` share one definition of "an initial
-condition and a disturbance from a parameter vector".
+:data:`VECTOR_BOUNDS`), so that the reproducible draw
+(:mod:`stabcheck.validation.draw`), the hypothesis strategies
+(:mod:`stabcheck.validation.strategies`) and the falsification search
+(:mod:`stabcheck.validation.falsify`) share one definition of "an initial condition
+and a disturbance from a parameter vector".
 
-Guarantees, by construction (not by rejection):
+Guarantees of a case built from a vector, by construction (not by rejection):
 
 * p(0,0) = 0 and p_t(0,0) = 0 (boundary condition (2)): every shape is a
   combination of z/s and the clamped-free modes sin((2k-1) pi z / (2 s));
 * max over z of |p(z,0)| <= amplitude (1 - margin) B < B, hence |p(s,0)| < B,
-  the domain of the barrier function (10);
+  the domain of the barrier function (10): a drawn deflection is *relative to B*;
 * |d(t)| <= D for every t (Assumption 1): d is D times a combination of sines,
   a step and seeded piecewise-linear noise in [-1, 1] whose weights have
   absolute sum at most 1.
 
-Hypothesis profiles ``ci`` (derandomised, no deadline, fast) and ``thorough``
-are registered by :func:`register_profiles`.
+A case can instead carry absolute scales (``deflection_scale`` in metres,
+``disturbance_scale`` in newtons): :func:`paper_case` is Section IV's p(z,0) = 0.1 z
+and d(t) = 0.1 sin(2t) whatever B and D are, so that a design with B <= 0.1 or
+D < 0.1 is refused by the simulator exactly as ``simulate`` refuses it, never
+silently rescaled.  ``deflection_factor`` is the one explicit rescaling of p(z,0)
+(``validate --p0-scale``); it is stored with the case and printed.
 """
 
 from __future__ import annotations
@@ -28,20 +34,15 @@ import json
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
-from fractions import Fraction
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from sim import Disturbance
-
-from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, Plant
+from stabcheck.model.params import Gains, Plant
 
 __all__ = ["SHAPE_MODES", "VECTOR_NAMES", "VECTOR_BOUNDS", "DEFAULT_MARGIN", "DEFAULT_VELOCITY_SCALE",
-           "Shape", "DisturbanceSpec", "Case", "paper_case", "shape_strategy", "velocity_strategy",
-           "disturbance_strategy", "case_strategy", "cases_strategy", "design_strategy",
-           "register_profiles", "PROFILES", "draw_cases"]
+           "MAX_NOISE_KNOTS", "Shape", "DisturbanceSpec", "Case", "paper_case"]
 
 #: number of clamped-free sine modes in a shape
 SHAPE_MODES = 3
@@ -158,10 +159,24 @@ class DisturbanceSpec:
         return d
 
     def describe(self) -> str:
+        """The parameters as JSON (exact: what the case stores)."""
         return "d(t) = " + json.dumps(asdict(self), sort_keys=True)
 
+    def formula(self, size: float) -> str:
+        """d(t) as a formula for amplitude ``size`` (D, or the case's absolute scale); the step at its time [s]."""
+        if self.level == 0.0 or self.weight_sum == 0.0:
+            return "d(t) = 0"
+        terms = [f"{w:.6g} sin({f:.6g} t" + (f" + {ph:.6g})" if ph else ")")
+                 for w, f, ph in zip(self.sine_weights, self.frequencies, self.phases, strict=True) if w]
+        if self.step_weight:
+            terms.append(f"{self.step_weight:.6g} H(t - {self.step_time:.6g})")
+        if self.noise_weight:
+            terms.append(f"{self.noise_weight:.6g} noise(seed {self.seed}, {self.knot_rate:.6g} knots/s)")
+        factor = size * self.level / max(1.0, self.weight_sum)
+        return f"d(t) = {factor:.6g} [" + " + ".join(terms) + "]"
 
-#: the flat parameter vector: names and bounds (the search box of :mod:`stabcheck.falsify`)
+
+#: the flat parameter vector: names and bounds (the search box of :mod:`stabcheck.validation.falsify`)
 _SPEC: tuple[tuple[str, float, float], ...] = (
     ("p_amplitude", 0.0, 1.0),
     ("p_ramp", -1.0, 1.0),
@@ -188,7 +203,9 @@ class Case:
     """One initial condition (p, p_t, x, ub at t = 0) and one disturbance d(t).
 
     ``margin`` (relative, to B) and ``velocity_scale`` [m/s] fix the physical scale;
-    ``x0`` is x(0) of (25), ``ub0_fraction`` is ub(0) / uM.
+    ``x0`` is x(0) of (25), ``ub0_fraction`` is ub(0) / uM.  ``deflection_scale`` [m]
+    (None: (1 - margin) B) and ``disturbance_scale`` [N] (None: D) make the deflection and
+    the disturbance absolute; ``deflection_factor`` multiplies p(z,0) (an explicit rescaling).
     """
 
     shape: Shape
@@ -198,9 +215,18 @@ class Case:
     ub0_fraction: float = 0.0
     margin: float = DEFAULT_MARGIN
     velocity_scale: float = DEFAULT_VELOCITY_SCALE
+    deflection_scale: float | None = None
+    disturbance_scale: float | None = None
+    deflection_factor: float = 1.0
     label: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
+        for name in ("deflection_scale", "disturbance_scale"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"Case.{name} = {value!r} must be None or a finite number >= 0")
+        if not (math.isfinite(self.deflection_factor) and self.deflection_factor >= 0):
+            raise ValueError(f"Case.deflection_factor = {self.deflection_factor!r} must be a finite number >= 0")
         if not 0.0 < self.margin < 1.0:
             raise ValueError(f"Case.margin = {self.margin!r} must lie in (0, 1)")
         if not (math.isfinite(self.velocity_scale) and self.velocity_scale >= 0):
@@ -262,14 +288,22 @@ class Case:
                        disturbance=DisturbanceSpec(**data["disturbance"]),
                        x0=float(data.get("x0", 0.0)), ub0_fraction=float(data.get("ub0_fraction", 0.0)),
                        margin=float(data.get("margin", DEFAULT_MARGIN)),
-                       velocity_scale=float(data.get("velocity_scale", DEFAULT_VELOCITY_SCALE)))
+                       velocity_scale=float(data.get("velocity_scale", DEFAULT_VELOCITY_SCALE)),
+                       deflection_scale=_optional(data.get("deflection_scale")),
+                       disturbance_scale=_optional(data.get("disturbance_scale")),
+                       deflection_factor=float(data.get("deflection_factor", 1.0)))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"not a case: {exc}") from None
 
     # --- what the simulator takes ----------------------------------------------------------
+    def deflection_size(self, gains: Gains) -> float:
+        """The scale of p(z,0) [m]: ``deflection_factor`` times ``deflection_scale`` or (1 - margin) B."""
+        base = (1.0 - self.margin) * float(gains.B) if self.deflection_scale is None else self.deflection_scale
+        return self.deflection_factor * base
+
     def initial_deflection(self, plant: Plant, gains: Gains) -> Callable[[Any], NDArray[np.float64]]:
-        """p(z,0): max |p| <= amplitude (1 - margin) B."""
-        return self.shape.function(float(plant.s), (1.0 - self.margin) * float(gains.B))
+        """p(z,0): max |p| <= amplitude times :meth:`deflection_size` ((1 - margin) B for a drawn case)."""
+        return self.shape.function(float(plant.s), self.deflection_size(gains))
 
     def initial_velocity(self, plant: Plant) -> Callable[[Any], NDArray[np.float64]]:
         """p_t(z,0): max |p_t| <= amplitude * velocity_scale."""
@@ -281,185 +315,47 @@ class Case:
         scaled = DisturbanceSpec(spec.level, spec.sine_weights, spec.frequencies, spec.phases,
                                  spec.step_weight, spec.step_time * t_end, spec.noise_weight,
                                  spec.knot_rate, spec.seed)
-        return scaled.function(float(plant.D), t_end)
+        return scaled.function(self.disturbance_size(plant), t_end)
+
+    def disturbance_size(self, plant: Plant) -> float:
+        """The amplitude scale of d(t) [N]: ``disturbance_scale``, or D."""
+        return float(plant.D) if self.disturbance_scale is None else self.disturbance_scale
+
+    def describe_disturbance(self, plant: Plant, t_end: float) -> str:
+        """d(t) as a formula (the step time in seconds)."""
+        spec = self.disturbance
+        return DisturbanceSpec(spec.level, spec.sine_weights, spec.frequencies, spec.phases, spec.step_weight,
+                               spec.step_time * t_end, spec.noise_weight, spec.knot_rate,
+                               spec.seed).formula(self.disturbance_size(plant))
 
     def ub0(self, gains: Gains) -> float:
         return self.ub0_fraction * float(gains.uM)
 
-    def simulator_inputs(self, plant: Plant, gains: Gains, t_end: float) -> dict[str, Any]:
-        """Keyword arguments for :func:`sim.simulate`: p0, pdot0, disturbance, x0, ub0."""
+    def describe(self) -> str:
+        """One line: what p(z,0), p_t(z,0), d(t), x(0) and ub(0) are."""
+        if self.label == "paper":
+            text = "Section IV: p(z,0) = 0.1 z"
+        else:
+            text = (f"p(z,0) = shape (amplitude {self.shape.amplitude:.6g}, ramp {self.shape.ramp:.6g}, modes "
+                    f"{', '.join(f'{a:.3g}' for a in self.shape.modes)})")
+        if self.deflection_factor != 1.0:
+            text += f" x {self.deflection_factor!r} (rescaled by --p0-scale)"
+        return text
 
-        return {"p0": self.initial_deflection(plant, gains), "pdot0": self.initial_velocity(plant),
-                "disturbance": Disturbance(self.disturbance_function(plant, t_end), float(plant.D),
-                                           self.disturbance.describe()),
-                "x0": float(self.x0), "ub0": self.ub0(gains)}
+
+def _optional(value: Any) -> float | None:
+    return None if value is None else float(value)
 
 
-def paper_case() -> Case:
+def paper_case(s: float = 1.0) -> Case:
     """Section IV as a case: p(z,0) = 0.1 z, p_t(z,0) = 0, d(t) = 0.1 sin(2t), x(0) = ub(0) = 0.
 
-    With the paper's B = 0.12 and D = 0.1: the ramp 0.1 z is amplitude 0.1 / ((1 - margin) B),
-    margin 0.05; the disturbance is level 1 (D = 0.1), one sine of weight 1 at 2 rad/s.
-    Exact only for the paper's B and D; for others it keeps the shapes and scales them.
+    Absolute, whatever the design: the ramp z/s at scale 0.1 s [m] is 0.1 z on [0, s]; the
+    disturbance is one sine of weight 1 at 2 rad/s with amplitude 0.1 N.  A design with
+    B <= 0.1 s or D < 0.1 is refused by the simulator, as ``simulate`` refuses it.
     """
-    margin = DEFAULT_MARGIN
-    amplitude = 0.1 / ((1 - margin) * 0.12)
-    return Case(Shape(amplitude, 1.0, (0.0,) * SHAPE_MODES), Shape(0.0, 0.0, (0.0,) * SHAPE_MODES),
+    return Case(Shape(1.0, 1.0, (0.0,) * SHAPE_MODES), Shape(0.0, 0.0, (0.0,) * SHAPE_MODES),
                 DisturbanceSpec(1.0, (1.0, 0.0), (2.0, 1.0), (0.0, 0.0), 0.0, 0.0, 0.0, 1.0, 0),
-                margin=margin, label="paper")
+                deflection_scale=0.1 * float(s), disturbance_scale=0.1, label="paper")
 
 
-# --- hypothesis strategies ------------------------------------------------------------------
-
-def _floats(lo: float, hi: float) -> Any:
-    from hypothesis import strategies as st
-
-    return st.floats(min_value=lo, max_value=hi, allow_nan=False, allow_infinity=False)
-
-
-def _vector_part(names: Sequence[str]) -> Any:
-    from hypothesis import strategies as st
-
-    index = {n: i for i, n in enumerate(VECTOR_NAMES)}
-    return st.tuples(*(_floats(*VECTOR_BOUNDS[index[n]]) for n in names))
-
-
-def shape_strategy(max_amplitude: float = 1.0) -> Any:
-    """Shapes (a ramp plus SHAPE_MODES clamped-free sine modes) with amplitude in [0, max_amplitude]."""
-    from hypothesis import strategies as st
-
-    return st.builds(Shape, _floats(0.0, max_amplitude), _floats(-1.0, 1.0),
-                     st.tuples(*(_floats(-1.0, 1.0) for _ in range(SHAPE_MODES))))
-
-
-def velocity_strategy(max_amplitude: float = 1.0) -> Any:
-    """Initial-velocity shapes (same family; scaled by the case's velocity_scale)."""
-    return shape_strategy(max_amplitude)
-
-
-def disturbance_strategy(kinds: Sequence[str] = ("sines", "step", "noise")) -> Any:
-    """Disturbances with |d| <= D: sums of two sines, a step, seeded noise, or a mixture."""
-    from hypothesis import strategies as st
-
-    zero = st.just(0.0)
-    sines = "sines" in kinds
-    return st.builds(
-        DisturbanceSpec,
-        level=_floats(0.0, 1.0),
-        sine_weights=st.tuples(_floats(-1.0, 1.0) if sines else zero, _floats(-1.0, 1.0) if sines else zero),
-        frequencies=st.tuples(_floats(0.1, 20.0), _floats(0.1, 20.0)),
-        phases=st.tuples(_floats(0.0, 2 * math.pi), _floats(0.0, 2 * math.pi)),
-        step_weight=_floats(-1.0, 1.0) if "step" in kinds else zero,
-        step_time=_floats(0.0, 1.0),
-        noise_weight=_floats(-1.0, 1.0) if "noise" in kinds else zero,
-        knot_rate=_floats(0.5, 20.0),
-        seed=st.integers(0, 1000))
-
-
-def case_strategy(*, margin: float = DEFAULT_MARGIN, velocity_scale: float = DEFAULT_VELOCITY_SCALE,
-                  max_amplitude: float = 1.0, max_velocity: float = 1.0, controller_states: bool = True) -> Any:
-    """Cases drawn as parameter vectors and built by :meth:`Case.from_vector` (the search's map).
-
-    ``max_amplitude`` and ``max_velocity`` cap the shape amplitudes (fractions of their
-    scales); ``controller_states=False`` fixes x(0) = ub(0) = 0.
-    """
-    from hypothesis import strategies as st
-
-    parts = []
-    for name, (lo, hi) in zip(VECTOR_NAMES, VECTOR_BOUNDS, strict=False):
-        if name == "p_amplitude":
-            hi = max_amplitude
-        elif name == "v_amplitude":
-            hi = max_velocity
-        elif name in ("x0", "ub0") and not controller_states:
-            parts.append(st.just(0.0))
-            continue
-        parts.append(_floats(lo, hi))
-    return st.tuples(*parts).map(lambda v: Case.from_vector(v, margin=margin, velocity_scale=velocity_scale))
-
-
-def cases_strategy(size: int, **kwargs: Any) -> Any:
-    """Lists of exactly ``size`` cases (one hypothesis example = one ensemble of runs)."""
-    from hypothesis import strategies as st
-
-    return st.lists(case_strategy(**kwargs), min_size=size, max_size=size)
-
-
-def _perturbed(value: Fraction, factor: float) -> Fraction:
-    return Fraction(float(value) * factor).limit_denominator(1000)
-
-
-def design_strategy(plant: Plant, gains: Gains, relative: float = 0.1,
-                    fixed: Sequence[str] = ("s", "D", "B", "uM", "omega_x")) -> Any:
-    """(Plant, Gains) with each parameter multiplied by a factor in [1 - relative, 1 + relative].
-
-    The names in ``fixed`` are kept: s (the grid's dz must divide it), D and B, uM (the
-    disturbance bound, the constraint and the saturation level define the problem) and
-    omega_x by default.  Values are rounded to fractions with denominators <= 1000.
-    """
-    from hypothesis import strategies as st
-
-    if not 0.0 <= relative < 1.0:
-        raise ValueError(f"relative = {relative!r} must lie in [0, 1)")
-    plant_names = [n for n in PLANT_FIELDS if n not in fixed]
-    gain_names = [n for n in GAIN_FIELDS if n not in fixed]
-    factors = st.tuples(*(_floats(1.0 - relative, 1.0 + relative) for _ in plant_names + gain_names))
-
-    def build(f: tuple[float, ...]) -> tuple[Plant, Gains]:
-        pf = dict(zip(plant_names, f[:len(plant_names)], strict=False))
-        gf = dict(zip(gain_names, f[len(plant_names):], strict=False))
-        new_plant = plant.replace(**{n: _perturbed(getattr(plant, n), x) for n, x in pf.items()
-                                     if getattr(plant, n) != 0})
-        new_gains = gains.replace(**{n: _perturbed(getattr(gains, n), x) for n, x in gf.items()})
-        return new_plant, new_gains
-
-    return factors.map(build)
-
-
-#: name -> hypothesis settings keywords
-PROFILES: dict[str, dict[str, Any]] = {
-    "ci": {"derandomize": True, "deadline": None, "max_examples": 10, "print_blob": True,
-           "database": None},
-    "thorough": {"derandomize": False, "deadline": None, "max_examples": 200, "print_blob": True},
-}
-
-
-def register_profiles() -> None:
-    """Register the hypothesis profiles ``ci`` and ``thorough`` of :data:`PROFILES` (idempotent).
-
-    For scripts and notebooks; a test suite with its own profiles of these names need not call it.
-    """
-    from hypothesis import HealthCheck, settings
-
-    for name, kwargs in PROFILES.items():
-        settings.register_profile(name, suppress_health_check=[HealthCheck.too_slow, HealthCheck.large_base_example,
-                                                               HealthCheck.data_too_large], **kwargs)
-
-
-def draw_cases(count: int, profile: str = "ci", **kwargs: Any) -> list[Case]:
-    """``count`` cases drawn by hypothesis from :func:`case_strategy` under a profile.
-
-    With the ``ci`` profile the draw is derandomised (the same cases every time).  The
-    cases are collected by running a property that always holds, so nothing shrinks.
-    """
-    from hypothesis import given, settings
-
-    if count < 1:
-        raise ValueError(f"--examples needs a positive count, got {count}")
-    if profile not in PROFILES:
-        raise ValueError(f"unknown hypothesis profile {profile!r}; known: {', '.join(PROFILES)}")
-    from hypothesis import HealthCheck
-
-    drawn: list[Case] = []
-    options = {**PROFILES[profile], "max_examples": count, "database": None}
-
-    # a settings object of its own: the named profiles of the caller's process are left alone
-    @settings(suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                     HealthCheck.large_base_example], **options)
-    @given(case_strategy(**kwargs))
-    def collect(case: Case) -> None:
-        if len(drawn) < count:
-            drawn.append(case)
-
-    collect()
-    return drawn
