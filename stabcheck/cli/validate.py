@@ -300,8 +300,8 @@ def render(result: ValidationResult) -> str:
     if ch.valid and ch.aux is not None and ch.constants is not None:
         lines.append(f"auxiliary point ({ch.source}): "
                      + "  ".join(f"{k}={float(v):.6g}" for k, v in ch.aux.as_fractions().items()))
-        c = ch.constants.to_dict()
-        lines.append("constants: " + "  ".join(f"{k}={c[k]:.6g}" for k in
+        consts = ch.constants.to_dict()
+        lines.append("constants: " + "  ".join(f"{k}={consts[k]:.6g}" for k in
                                                ("varpi", "sigma1", "sigma2", "sigma3", "sigma", "rho0")))
     else:
         lines.append(f"NO VALID LYAPUNOV CONSTANTS: {ch.reason}")

@@ -84,4 +84,5 @@ def draw_cases(count: int, seed: int = 0, *, margin: float = DEFAULT_MARGIN,
 
 def fresh_seed() -> int:
     """A seed from the operating system's entropy (for a draw that is new, yet replayable by its seed)."""
-    return int(np.random.SeedSequence().entropy % (2 ** 32))
+    entropy = np.random.SeedSequence().entropy
+    return int(entropy) % (2 ** 32)  # type: ignore[arg-type]

@@ -109,7 +109,7 @@ def minimise(batch: Batch, bounds: Sequence[tuple[float, float]], budget: int, *
     try:
         if optimiser == "random":
             while True:
-                evaluate([rng.random(d) for _ in range(min(batch_size, budget - len(evaluations)))])
+                evaluate([np.asarray(rng.random(d)) for _ in range(min(batch_size, budget - len(evaluations)))])
         elif optimiser == "dual-annealing":
             dual_annealing(lambda u: evaluate([u])[0], bounds=[(0.0, 1.0)] * d, maxfun=budget, seed=seed,
                            x0=rng.random(d))
@@ -118,7 +118,7 @@ def minimise(batch: Batch, bounds: Sequence[tuple[float, float]], budget: int, *
             base = 4 + int(3 * math.log(d))
             restart = 0
             while len(evaluations) < budget:
-                es = cma.CMAEvolutionStrategy(list(rng.random(d)), CMA_SIGMA0,
+                es = cma.CMAEvolutionStrategy(np.asarray(rng.random(d)).tolist(), CMA_SIGMA0,
                                               {"bounds": [0.0, 1.0], "seed": seed * 1000 + restart + 1,
                                                "popsize": base * 2 ** min(restart, 3), "verbose": -9,
                                                "tolfun": 1e-9, "tolx": 1e-6})

@@ -150,7 +150,8 @@ def compare(name: str, t_star: float, levels: Sequence[tuple[str, Margins | None
     if len(read) < 3:
         return Comparison(name, t_star, labels, margins, errors, None, None, None, UNRESOLVED,
                           "fewer than three levels: no observed order, no extrapolation")
-    (m0, _), (m1, _), (m2, e2) = read[-3], read[-2], read[-1]
+    got3 = [r for r in read[-3:] if r is not None]
+    (m0, _), (m1, _), (m2, e2) = got3
     seq = f"margins {', '.join(_g(m) for m in (m0, m1, m2))} at t* = {_g(t_star)} s"
     if not all(math.isfinite(m) for m in (m0, m1, m2)):
         every = all(m == -math.inf for m in (m0, m1, m2))

@@ -54,9 +54,9 @@ def validate_trajectory(run: Run, design: Design, choice: PointChoice, case: Cas
             checks.append(not_applicable(spec.name, spec.statement, choice.reason or "no valid auxiliary point",
                                          equations=spec.equations, kind=spec.kind, strict=spec.strict))
             continue
-        series = spec.margins(ev)
-        margins[spec.name] = series
-        checks.append(judge(spec.name, spec.statement, series, strict=spec.strict,
+        margin_series = spec.margins(ev)
+        margins[spec.name] = margin_series
+        checks.append(judge(spec.name, spec.statement, margin_series, strict=spec.strict,
                             needs_constants=spec.needs_constants, equations=spec.equations, kind=spec.kind))
     b61, b56 = bound61_report(ev), bound56_report(ev)
     notes = [r.sentence() for r in (b61, b56) if r is not None]

@@ -152,11 +152,15 @@ def _fmt(x: float) -> str:
 def judge(name: str, statement: str, series: Margins, *, strict: bool, needs_constants: bool,
           equations: str = "", kind: str = "inequality") -> Check:
     """The verdict of one run's margin series (the module docstring's rule); candidates stay undecided."""
-    common = {"needs_constants": needs_constants, "equations": equations, "kind": kind, "strict": strict,
-              "detail": series.detail, "extra": dict(series.extra)}
+    extra = dict(series.extra)
+
+    def make(margin: float, rel: float, t: float | None, verdict: str, error: float, z: float | None,
+             cand: bool, reason: str) -> Check:
+        return Check(name, statement, margin, rel, t, verdict, error, z, needs_constants, series.detail,
+                     extra=extra, equations=equations, kind=kind, strict=strict, candidate=cand, reason=reason)
+
     if series.t.size == 0:
-        return Check(name, statement, math.nan, math.nan, None, UNDECIDED, reason="no stored instant to check",
-                     **common)
+        return make(math.nan, math.nan, None, UNDECIDED, 0.0, None, False, "no stored instant to check")
     lower, upper = series.lower(), series.upper()
     rel = float(np.min(series.relative()))
     bad = (upper <= 0) if strict else (upper < 0)
@@ -167,8 +171,8 @@ def judge(name: str, statement: str, series: Margins, *, strict: bool, needs_con
         k = int(np.argmin(lower))
     finite = np.where(np.isfinite(series.margin), series.margin, -np.inf)
     j = int(np.argmin(finite))
-    common["extra"].update({"min_margin": float(finite[j]), "min_margin_time": float(series.t[j]),
-                            "min_margin_error": float(series.error[j])})
+    extra.update({"min_margin": float(finite[j]), "min_margin_time": float(series.t[j]),
+                  "min_margin_error": float(series.error[j])})
     m, e, t = float(series.margin[k]), float(series.error[k]), float(series.t[k])
     if not math.isfinite(m):
         m = -math.inf
@@ -189,7 +193,7 @@ def judge(name: str, statement: str, series: Margins, *, strict: bool, needs_con
         if verdict == HOLDS and series.blocking:
             verdict = UNDECIDED
             reason = series.blocking
-    return Check(name, statement, m, rel, t, verdict, e, z, candidate=cand, reason=reason, **common)
+    return make(m, rel, t, verdict, e, z, cand, reason)
 
 
 def not_applicable(name: str, statement: str, reason: str, *, equations: str = "", kind: str = "inequality",
