@@ -157,9 +157,9 @@ def _cli_json(argv: list[str]) -> tuple[int, dict[str, Any]]:
 
 
 def _checks_table(result: dict[str, Any]) -> str:
-    rows = [[c["name"], _fmt(c["margin"]), _fmt(c["worst_time"]), f"**{c['verdict']}**"
+    rows = [[c["name"], _fmt(c["margin"]), _fmt(c["error_estimate"]), _fmt(c["worst_time"]), f"**{c['verdict']}**"
              if c["verdict"] not in ("holds", "ok") else c["verdict"]] for c in result["checks"]]
-    return _table(["check", "margin (> 0: holds)", "worst time [s]", "verdict"], rows)
+    return _table(["check", "margin", "error estimate", "worst time [s]", "verdict"], rows)
 
 
 def section_validation(ctx: Context) -> Section:
@@ -186,7 +186,9 @@ def section_validation(ctx: Context) -> Section:
         b = out.get("bound61")
         if b:
             text += ["", f"Right-hand side of (61): {_fmt(b['t0'])} m at t = 0, between {_fmt(b['min'])} and "
-                         f"{_fmt(b['max'])} m over the run (B = 0.12 m)."]
+                         f"{_fmt(b['max'])} m over the run (B = {_fmt(b['B'])} m): "
+                         + ("vacuous at every stored instant (R(t) >= B)." if b["vacuous"] else
+                            f"R(t) >= B on {100 * b['vacuous_fraction']:.1f}% of the stored instants.")]
         text += [""] + [f"- {note}" for note in out.get("notes", [])]
         parts.append("\n".join(text))
     if (s.figures / "validation").is_dir():
@@ -208,18 +210,21 @@ def section_validation(ctx: Context) -> Section:
                  f"**{worst.get('check')}**, relative margin {_fmt(worst.get('margin'))} at t = "
                  f"{_fmt(worst.get('worst_time'))} s, verdict **{worst.get('verdict')}**.\n\n"
                  f"Parameters: {params}.\n\nReplay: `{worst.get('replay')}`")
-    ctx.progress(f"hypothesis-drawn cases: {s.examples}")
+    ctx.progress(f"drawn cases: {s.examples}")
     code, summary = _cli_json(["validate", "--gains", "paper", "--mode", "sharpened", "--examples",
                                str(s.examples)] + horizon + ["--json"])
     numbers["examples"] = {"exit": code, "checks": {c["name"]: [c["holds"], c["violated"], c["verdict"]]
                                                      for c in summary["checks"]}}
-    rows = [[c["name"], c["applicable"], c["holds"], c["violated"], _fmt(c["worst_margin"]),
-             c.get("worst_example_verdict", c["verdict"])] for c in summary["checks"]]
-    parts.append(f"### {summary['examples']} hypothesis-drawn cases (profile {summary['profile']})\n\n"
-                 + _table(["check", "cases", "holds", "violated", "worst margin", "worst case's verdict"], rows))
+    rows = [[c["name"], c["applicable"], c["holds"], c["undecided"], c["candidates"], c["violated"],
+             _fmt(c["worst_margin"]), c.get("worst_example_verdict", c["verdict"])] for c in summary["checks"]]
+    parts.append(f"### {summary['examples']} drawn cases (seed {summary['seed']})\n\n"
+                 + _table(["check", "cases", "holds", "undecided", "violation on the base run", "violated after "
+                           "refinement", "worst margin", "worst case's verdict"], rows))
     body = ("The theorem's inequalities along simulated trajectories ([validation](validation.md)): each check "
-            "is a signed margin with its worst instant; a violation is re-run with Δt and Δz halved and "
-            "called a counterexample only if it survives.\n\n" + "\n\n".join(parts))
+            "is a signed margin with its error estimate and worst instant; it holds when the margin exceeds "
+            "the error estimate at every instant, is violated only when refinement (Δt and Δz halved twice, "
+            "compared at the same instant) confirms a violation beyond it, and is undecided otherwise "
+            "(exit status 0, 1, 3).\n\n" + "\n\n".join(parts))
     return Section("Validation against simulation", body, numbers, figures)
 
 
