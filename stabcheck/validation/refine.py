@@ -19,8 +19,9 @@ stored instants kept: :meth:`~stabcheck.validation.simulation.RunSettings.level`
    the levels are not converging at t*: no band, undecided.
 3. *Decision.*  The band below 0 (its top <= 0 for a strict inequality): violated,
    confirmed.  The band above 0: the base violation is dismissed as a discretisation error
-   at t*, and the verdict is the finest level's own verdict of the check if that holds,
-   else undecided.  A band containing 0: undecided.
+   at t*, and the verdict is the finest level's own verdict of the check if that holds
+   (reported with the finest level's margin, error estimate and worst instant), else
+   undecided.  A band containing 0: undecided.
 
 Where the simulator provides a converged continuous-time method
 (:func:`~stabcheck.validation.simulation.continuous_time_reference`), its run replaces the
@@ -191,9 +192,13 @@ def decide(check: Check, comparison: Comparison, finest: Check | None) -> Check:
                             f"{comparison.reason})", detail=detail, **info)
     if comparison.outcome == DISMISSED:
         if finest is not None and finest.verdict == HOLDS:
-            return with_verdict(check, HOLDS, "the base run's violation is a discretisation error: refinement "
-                                f"dismisses it ({comparison.reason}), and at the finest level the check holds "
-                                f"({finest.reason})", detail=detail, **info)
+            # the verdict is the finest level's, and so are the margin, error estimate and instant reported
+            return with_verdict(check, HOLDS, f"the base run's violation (margin {_g(check.margin)} at t = "
+                                f"{_g(check.worst_time or 0.0)} s) is a discretisation error: refinement dismisses it "
+                                f"({comparison.reason}), and at the finest level the check holds ({finest.reason})",
+                                detail=detail, margin=finest.margin, relative_margin=finest.relative_margin,
+                                worst_time=finest.worst_time, error_estimate=finest.error_estimate,
+                                worst_z=finest.worst_z, **info)
         why = "" if finest is None else f" (finest level: {finest.verdict}: {finest.reason})"
         return with_verdict(check, UNDECIDED, f"refinement dismisses the base run's violation at t* "
                             f"({comparison.reason}), but the check does not hold at the finest level{why}",

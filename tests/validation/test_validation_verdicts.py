@@ -161,7 +161,11 @@ def test_a_dismissed_violation_holds_only_if_the_finest_level_holds() -> None:
     comp = compare("c", 1.0, levels, 0.5, strict=False)
     assert comp.outcome == DISMISSED
     finest_holds = judge("c", "", levels[-1][1], strict=False, needs_constants=False)
-    assert decide(check, comp, finest_holds).verdict == (HOLDS if finest_holds.verdict == HOLDS else UNDECIDED)
+    assert finest_holds.verdict == HOLDS
+    decided = decide(check, comp, finest_holds)
+    # a "holds" always reports a margin above its error estimate: the finest level's
+    assert decided.verdict == HOLDS and decided.margin == finest_holds.margin > decided.error_estimate
+    assert decided.refinement["margins"] == list(comp.margins) and "margin -5 at t = 1 s" in decided.reason
     finest_bad = judge("c", "", series([1.0, 0.0], [0.0, 0.5], t=[0.0, 1.0]), strict=False, needs_constants=False)
     assert decide(check, comp, finest_bad).verdict == UNDECIDED
 
