@@ -47,12 +47,17 @@ def ensembles(count: int) -> None:
     start = time.perf_counter()
     one = [validate_trajectory(r, design, choice, c) for r, c in zip(runs, cases, strict=True)]
     checks_one = time.perf_counter() - start
+    stops = [r.stop_time for r in runs]
     del runs
     print(f"{count} drawn cases (seed 0) of 20 s (dt = 1e-4, dz = 0.05, stored every 10 levels), sharpened "
           "mode, paper gains")
     print(f"one by one:  simulate {sim_one:7.2f} s  + checks {checks_one:6.2f} s = {sim_one + checks_one:7.2f} s"
           "   ratio 1.00 (baseline)")
     for batch in (16, 32, 64):
+        # the ensemble kernel advances every run of a block until the block's last run stops
+        lanes = sum(max(stops[k:k + batch]) * len(stops[k:k + batch]) for k in range(0, count, batch))
+        print(f"  batches of {batch}: the runs need {sum(stops):.0f} s of simulated time, the blocks advance "
+              f"{lanes:.0f} s (utilisation {sum(stops) / lanes:.2f})")
         start = time.perf_counter()
         runs = []
         for k in range(0, count, batch):
