@@ -36,7 +36,7 @@ from stabcheck.validation.cases import (
     Shape,
 )
 
-__all__ = ["PROFILES", "register_profiles", "shape_strategy", "velocity_strategy", "disturbance_strategy",
+__all__ = ["PROFILES", "register_profiles", "ignore_local_constants", "shape_strategy", "velocity_strategy", "disturbance_strategy",
            "case_strategy", "cases_strategy", "design_strategy"]
 
 #: the health checks every profile suppresses (a case is a large example by design; runs are slow)
@@ -53,6 +53,27 @@ def register_profiles() -> None:
     """Register the hypothesis profiles ``ci`` and ``thorough`` of :data:`PROFILES` (idempotent)."""
     for name, kwargs in PROFILES.items():
         settings.register_profile(name, suppress_health_check=list(SUPPRESSED), **kwargs)
+
+
+def ignore_local_constants() -> bool:
+    """Make hypothesis's generation independent of which local modules are imported.
+
+    Hypothesis mixes literal constants of every imported non-installed module into its
+    generation (and caches them under ``.hypothesis/constants``), so a derandomised example
+    changes when any module is added, renamed or imported by an earlier test.  This replaces
+    that pool with an empty one (hypothesis's built-in constants stay).  It reaches into
+    ``hypothesis.internal``: where that is absent, nothing is changed and False is returned.
+    """
+    try:
+        from hypothesis.internal.conjecture import providers  # deferred: internal, optional
+    except ImportError:  # pragma: no cover
+        return False
+    empty = getattr(providers, "_local_constants", None)
+    if empty is None or not hasattr(providers, "_get_local_constants"):
+        return False
+    frozen = type(empty)()
+    providers._get_local_constants = lambda: frozen
+    return True
 
 
 def _floats(lo: float, hi: float) -> Any:
