@@ -1266,6 +1266,7 @@ class _Reader:
             raise SpecStructureError("a condition needs a name and an expr", self.file, line)
         name = str(entry["name"])
         text = str(entry["expr"])
+        line = self.lines.line(*path, "expr") or line
         expr, rel = parse_condition(text, lambda m: UnsafeExpressionError(f"condition {name}: {m}", self.file,
                                                                           line))
         given = entry.get("relation")
@@ -1286,9 +1287,10 @@ class _Reader:
         self.check_names(expr, known, f"condition {name}", path, line)
         scale = None
         if "scale" in entry:
+            scale_line = self.lines.line(*path, "scale")
             scale = parse_expression(str(entry["scale"]), lambda m: UnsafeExpressionError(
-                f"condition {name}, scale: {m}", self.file, line))
-            self.check_names(scale, known, f"condition {name}, scale", path, line)
+                f"condition {name}, scale: {m}", self.file, scale_line))
+            self.check_names(scale, known, f"condition {name}, scale", path, scale_line)
         if "equation" not in entry:
             raise SpecStructureError(f"condition {name}: give its equation number (equation = \"(44)\"), or "
                                      "\"none\"", self.file, line)
