@@ -301,8 +301,8 @@ def render(result: SpecVerdict, render_builtin: Callable[[CheckResult], str]) ->
     lines += [_table(result.mode, result.point), ""]
     d = result.smt_decision
     if d is not None:
-        lines.append("SMT decision (z3 and cvc5, nonlinear real arithmetic; cases of abs/max/min: "
-                     + ("; ".join(d.cases) or "none") + ")")
+        lines.append("SMT decision (z3 and cvc5, nonlinear real arithmetic); the cases of abs/max/min: "
+                     + ("; ".join(f"({c})" for c in d.cases) or "none"))
         for r in d.runs:
             lines.append(f"  {r.solver}: {r.status} on the case(s) ({', '.join(r.case_status)}) "
                          f"in {r.seconds:.3f} s")

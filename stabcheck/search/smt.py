@@ -399,7 +399,7 @@ def encode(instance: SpecInstance, subset: Iterable[str] | None = None, divide_m
             seen_keys.add(key)
             unique.append(c)
         constraints = unique
-        cases.append(Case("; ".join(described) or "no case split", tuple(constraints)))
+        cases.append(Case(", ".join(described) or "no case split", tuple(constraints)))
     return Encoding(names, chosen, tuple(cases), tuple(constant_false))
 
 
