@@ -7,6 +7,7 @@ import sys
 from fractions import Fraction
 from typing import Any
 
+from stabcheck.cli import spec_check
 from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
 from stabcheck.model.conditions import CONDITIONS, condition_set, mode_warnings
 from stabcheck.model.constants import LemmaConstants
@@ -41,10 +42,13 @@ def register(sub: Any, common_parser: Any) -> None:
                         help="what the search optimises: the minimum normalised slack (feasibility), "
                              "the decay rate sigma of (54) (decay-rate), or the coefficient K of "
                              "rho0 in (61) as t -> oo (bound); default: feasibility")
+    spec_check.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
-
+    if args.spec is not None:
+        return spec_check.run(args, render)
+    args.mode = args.mode or "paper"
     design, aux_values = resolve_design(args.gains, overrides_from(args))
     if aux_values:
         missing = [n for n in AUX_FIELDS if n not in aux_values]
