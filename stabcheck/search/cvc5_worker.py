@@ -1,7 +1,8 @@
 """The cvc5 worker process of :mod:`stabcheck.search.smt`: ``python cvc5_worker.py``.
 
-It reads pickled problems from stdin and writes pickled answers to stdout, one
-per problem, until stdin closes.  A problem is ``(names, constraints, timeout)``
+It writes the pickled string ``"ready"`` once cvc5 is loaded, then reads
+pickled problems from stdin and writes pickled answers to stdout, one per
+problem, until stdin closes.  A problem is ``(names, constraints, timeout)``
 with each constraint ``(terms, strict)``: ``sum coef * prod x_i^e_i > 0`` (or
 ``>= 0``), ``terms`` a list of ``(exponents, (numerator, denominator))``.  An
 answer is ``("ok", status, model)`` with status sat, unsat, unknown or timeout
@@ -70,7 +71,9 @@ def solve(problem: tuple[tuple[str, ...], list[Any], float]) -> tuple[str, dict[
 
 
 def serve(stdin: Any, stdout: Any) -> None:
-    """Answer problems from ``stdin`` until it closes."""
+    """Say ``"ready"`` (cvc5 is loaded), then answer problems from ``stdin`` until it closes."""
+    pickle.dump("ready", stdout)
+    stdout.flush()
     while True:
         try:
             problem = pickle.load(stdin)

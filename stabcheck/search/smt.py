@@ -25,7 +25,11 @@ so ``N/D > 0`` becomes the polynomial constraint ``s N > 0`` and ``s D > 0`` is
 asserted beside it.  Denominators that are monomials in the unknowns are
 combined through their least common multiple, and a monomial factor of N (a
 product of positive unknowns) is divided out: both keep the sign.  Cases
-beyond ``MAX_CASES`` are refused (an error, not a verdict).
+beyond ``MAX_CASES`` are refused (an error, not a verdict).  z3 gets the
+divided form; cvc5 first the form with the monomial factors kept (on this
+paper's set the divided form makes its coverings procedure time out, the kept
+one decides a case in about 0.1 s), then, if half its time passes without an
+answer, the divided form.
 
 cvc5 runs in a worker process: its time limit is not always honoured inside
 the coverings procedure, so the worker is killed at the deadline and the
@@ -70,7 +74,9 @@ from stabcheck.model.spec import (
 MAX_CASES = 256
 DEFAULT_TIMEOUT = 10.0            # seconds per solver call
 #: z3: simplify, then nlsat with Brown's variable ordering (robust on this paper's sets)
-Z3_TACTIC = ("qfnra-nlsat", {"variable_ordering_strategy": 1})
+Z3_TACTIC = ("qfnra-nlsat", {"variable_ordering_strategy": 1, "simple_check": True})
+#: cvc5 gets this share of the time limit on its own form of a case, the rest on z3's form
+CVC5_FIRST_SHARE = 0.5
 
 
 class EncodingError(ValueError):
@@ -212,6 +218,25 @@ class Encoding:
     cases: tuple[Case, ...]
     constant_false: tuple[str, ...]     # conditions without unknowns that fail (the set is empty)
 
+    def divided(self) -> Encoding:
+        """Each constraint divided by its largest monomial factor (a product of positive unknowns: the
+        sign is kept), duplicates of side constraints dropped."""
+        cases = []
+        for case in self.cases:
+            out: list[Constraint] = []
+            seen: set[tuple[Any, bool]] = set()
+            for c in case.constraints:
+                m = c.poly.monomial_factor()
+                # a monomial (a domain constraint x > 0, a denominator chi1 > 0) stays: divided it is 1 > 0
+                poly = c.poly.divide_monomial(m).primitive() if any(m) and c.poly.monomial() is None else c.poly
+                key = (poly.key(), c.strict)
+                if c.tag is None and (key in seen or _constant_true(Constraint(poly, c.strict, None))):
+                    continue
+                seen.add(key)
+                out.append(Constraint(poly, c.strict, c.tag, c.what))
+            cases.append(Case(case.description, tuple(out)))
+        return Encoding(self.names, self.subset, tuple(cases), self.constant_false)
+
 
 def _branch_nodes(node: Node) -> list[Call]:
     found: list[Call] = []
@@ -314,16 +339,17 @@ def _plus(N1: Poly, D1: Poly, s1: int, N2: Poly, D2: Poly, s2: int) -> tuple[Pol
     return N1 * D2 + N2 * D1, D1 * D2, s1 * s2
 
 
-def _constraint(N: Poly, s: int, strict: bool, tag: str | None, what: str, divide: bool) -> Constraint:
-    P = N if s > 0 else -N
-    m = P.monomial_factor()
-    if any(m) and divide:
-        P = P.divide_monomial(m)   # a product of positive unknowns: the sign is unchanged
-    return Constraint(P.primitive(), strict, tag, what)
+def _constraint(N: Poly, s: int, strict: bool, tag: str | None, what: str) -> Constraint:
+    return Constraint((N if s > 0 else -N).primitive(), strict, tag, what)
 
 
 def encode(instance: SpecInstance, subset: Iterable[str] | None = None, divide_monomials: bool = True
            ) -> Encoding:
+    encoding = _encode(instance, subset)
+    return encoding.divided() if divide_monomials else encoding
+
+
+def _encode(instance: SpecInstance, subset: Iterable[str] | None) -> Encoding:
     """The polynomial encoding of ``subset`` (default: every condition) at the instance's parameters.
 
     ``divide_monomials`` divides each constraint by its largest monomial factor (a
@@ -381,15 +407,13 @@ def encode(instance: SpecInstance, subset: Iterable[str] | None = None, divide_m
             for other in others:
                 diff = Bin("-", picked, other) if b.fn in ("abs", "max") else Bin("-", other, picked)
                 N, _D, s = conv.rational(diff)
-                constraints.append(_constraint(N, s, False, None, f"case {text}", divide_monomials))
+                constraints.append(_constraint(N, s, False, None, f"case {text}"))
         for c, expr in live.items():
             N, _D, s = conv.rational(expr)
-            constraints.append(_constraint(N, s, cset.condition(c).strict, c, f"condition {c}",
-                                           divide_monomials))
+            constraints.append(_constraint(N, s, cset.condition(c).strict, c, f"condition {c}"))
         for D, s, text in conv.denominators:
             if D.constant() is None:
-                constraints.append(_constraint(D, s, True, None, f"denominator {text} {'>' if s > 0 else '<'} 0",
-                                               divide_monomials))
+                constraints.append(_constraint(D, s, True, None, f"denominator {text} {'>' if s > 0 else '<'} 0"))
         unique: list[Constraint] = []
         seen_keys: set[tuple[Any, bool]] = set()
         for c in constraints:
@@ -487,19 +511,21 @@ def _z3_value(v: Any) -> Fraction | None:
 
 def z3_check(names: tuple[str, ...], constraints: Iterable[Constraint], timeout: float
              ) -> tuple[str, dict[str, Fraction] | None, bool]:
-    """z3 on one conjunction: (status, model as Fractions, model exact?)."""
-    xs = [z3.Real(n) for n in names]
+    """z3 on one conjunction: (status, model as Fractions, model exact?).  The conjunction is handed
+    over as SMT-LIB text (parsed by z3 itself: faster than building terms through the Python API)."""
     tactic, params = Z3_TACTIC
     solver = z3.Then(z3.Tactic("simplify"), z3.With(tactic, **params)).solver()
     solver.set("timeout", max(1, int(timeout * 1000)))
+    lines = [f"(declare-fun {n} () Real)" for n in names]
     for c in constraints:
-        t = _z3_term(c.poly, xs)
-        solver.add(t > 0 if c.strict else t >= 0)
+        lines.append(f"(assert ({'>' if c.strict else '>='} {_smt_poly(c.poly, names)} 0.0))")
+    solver.from_string("\n".join(lines))
     result = solver.check()
     if result == z3.sat:
         model = solver.model()
-        values = {n: _z3_value(model.eval(x, model_completion=True)) for n, x in zip(names, xs, strict=True)}
-        exact = all(z3.is_rational_value(model.eval(x, model_completion=True)) for x in xs)
+        evaluated = [model.eval(z3.Real(n), model_completion=True) for n in names]
+        values = {n: _z3_value(v) for n, v in zip(names, evaluated, strict=True)}
+        exact = all(z3.is_rational_value(v) for v in evaluated)
         return "sat", {k: v for k, v in values.items() if v is not None}, exact
     if result == z3.unsat:
         return "unsat", None, True
@@ -514,19 +540,30 @@ class Cvc5Worker:
     """A cvc5 worker process (:mod:`stabcheck.search.cvc5_worker`), started on first use and killed at
     a missed deadline."""
 
-    GRACE = 0.5   # seconds beyond the time limit before the worker is killed
+    GRACE = 0.5       # seconds beyond the time limit before the worker is killed
+    STARTUP = 60.0    # seconds a new worker may take to load cvc5
 
     def __init__(self) -> None:
         self._proc: subprocess.Popen[bytes] | None = None
 
-    def _start(self) -> None:
+    def _start(self) -> bool:
         self._proc = subprocess.Popen([sys.executable, str(WORKER_SCRIPT)], stdin=subprocess.PIPE,
                                       stdout=subprocess.PIPE)
+        assert self._proc.stdout is not None
+        ready, _, _ = select.select([self._proc.stdout], [], [], self.STARTUP)
+        try:
+            if ready and pickle.load(self._proc.stdout) == "ready":
+                return True
+        except (OSError, EOFError, pickle.UnpicklingError):
+            pass
+        self.close()
+        return False
 
     def solve(self, names: tuple[str, ...], constraints: Iterable[Constraint], timeout: float
               ) -> tuple[str, dict[str, Fraction] | None]:
-        if self._proc is None or self._proc.poll() is not None:
-            self._start()
+        """cvc5 on one conjunction: (status, rational model or None); a missed deadline kills the worker."""
+        if (self._proc is None or self._proc.poll() is not None) and not self._start():
+            return "error", None
         proc = self._proc
         assert proc is not None and proc.stdin is not None and proc.stdout is not None
         payload = [([(k, (v.numerator, v.denominator)) for k, v in c.poly.terms.items()], c.strict)
@@ -534,7 +571,7 @@ class Cvc5Worker:
         try:
             pickle.dump((names, payload, timeout), proc.stdin)
             proc.stdin.flush()
-            ready, _, _ = select.select([proc.stdout], [], [], timeout + self.GRACE + self.startup())
+            ready, _, _ = select.select([proc.stdout], [], [], timeout + self.GRACE)
             if not ready:
                 self.close()
                 return "timeout", None
@@ -542,15 +579,10 @@ class Cvc5Worker:
         except (OSError, EOFError, pickle.UnpicklingError):
             self.close()
             return "error", None
-        self._started = True
         if reply[0] == "error":
             return "error", None
         status, model = reply[1], reply[2]
         return status, (None if model is None else {k: Fraction(*v) for k, v in model.items()})
-
-    def startup(self) -> float:
-        """Extra allowance for the first answer of a new worker (it imports cvc5)."""
-        return 0.0 if getattr(self, "_started", False) else 20.0
 
     def close(self) -> None:
         if self._proc is not None:
@@ -558,7 +590,6 @@ class Cvc5Worker:
                 self._proc.kill()
             self._proc.wait(timeout=5)
         self._proc = None
-        self._started = False
 
 
 _WORKER = Cvc5Worker()
@@ -668,7 +699,8 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
            solvers: tuple[str, ...] = ("z3", "cvc5"), worker: Cvc5Worker | None = None) -> SmtDecision:
     """Decide exactly whether the conditions in ``subset`` (default: all) can hold together."""
     worker = worker or _WORKER
-    encoding = encode(instance, subset)
+    kept = encode(instance, subset, divide_monomials=False)
+    encoding = kept.divided()
     chosen = encoding.subset
     descriptions = tuple(c.description for c in encoding.cases)
     names = encoding.names
@@ -706,8 +738,11 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
         start = time.perf_counter()
         cvc5_status = []
         cvc5_model = None
-        for case in encode(instance, chosen, divide_monomials=False).cases:
-            status, model = worker.solve(names, case.constraints, timeout)
+        for case, other in zip(kept.cases, encoding.cases, strict=True):
+            # its own form first; the other, equivalent, form if that is not decided in part of the time
+            status, model = worker.solve(names, case.constraints, timeout * CVC5_FIRST_SHARE)
+            if status in ("timeout", "unknown"):
+                status, model = worker.solve(names, other.constraints, timeout * (1 - CVC5_FIRST_SHARE))
             cvc5_status.append(status)
             if status != "unsat":
                 cvc5_model = model

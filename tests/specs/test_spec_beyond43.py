@@ -82,7 +82,7 @@ def test_verdict_equals_the_printed_sets_at_every_design(k1: Fraction, k3: Fract
     """Pointwise weaker, yet the same verdict: for the full set the feasible w = zeta T begin at the same
     root of (k1 - R)^2 w^2 - 2 R w + 1 (a finding, checked here against the printed set's elimination)."""
     params = {**PARAMS, "k1": k1, "k3": k3, "c": c}
-    decision = smt.decide(BEYOND.mode(mode).instantiate(params), timeout=20)
+    decision = smt.decide(BEYOND.mode(mode).instantiate(params), timeout=60)
     printed = reduction.decide(condition_set(mode), PAPER_PLANT.replace(c=c),
                                PAPER_GAINS.replace(k1=k1, k3=k3)).feasible
     assert decision.verdict == ("feasible" if printed else "infeasible"), decision.reason

@@ -55,7 +55,7 @@ gain = st.fractions(min_value=Fraction(1, 10), max_value=10, max_denominator=20)
        mode=st.sampled_from(["paper", "corrected", "sharpened"]))
 def test_verdict_agrees_with_the_exact_elimination(k1: Fraction, k3: Fraction, c: Fraction, mode: str) -> None:
     inst = instance(mode, k1=k1, k3=k3, c=c)
-    decision = smt.decide(inst, timeout=20)
+    decision = smt.decide(inst, timeout=60)
     expected = reduction.decide(condition_set(mode), PAPER_PLANT.replace(c=c),
                                 PAPER_GAINS.replace(k1=k1, k3=k3)).feasible
     assert decision.verdict != "undecided", decision.reason
@@ -157,3 +157,14 @@ def test_a_condition_without_unknowns_that_fails_is_its_own_infeasible_subset() 
 def test_design_objects_round_trip() -> None:
     plant_gains = instance("paper").plant_and_gains()
     assert plant_gains == (Plant(**PAPER_PLANT.as_fractions()), Gains(**PAPER_GAINS.as_fractions()))
+
+
+@pytest.mark.parametrize("divide", [True, False])
+def test_every_case_keeps_the_domain_of_every_unknown(divide: bool) -> None:
+    """x > 0 for each unknown stays in every case of both forms (dividing it by x would leave 1 > 0)."""
+    encoding = smt.encode(instance("paper"), divide_monomials=divide)
+    n = len(encoding.names)
+    for case in encoding.cases:
+        for i in range(n):
+            x = smt.Poly.var(n, i)
+            assert any(c.poly.key() == x.key() and c.strict for c in case.constraints), encoding.names[i]
