@@ -77,6 +77,8 @@ DEFAULT_TIMEOUT = 10.0            # seconds per solver call
 Z3_TACTIC = ("qfnra-nlsat", {"variable_ordering_strategy": 1, "simple_check": True})
 #: cvc5 gets this share of the time limit on its own form of a case, the rest on z3's form
 CVC5_FIRST_SHARE = 0.5
+#: and this share of the whole on the full set, the rest (if needed) on z3's infeasible subset
+CVC5_FULL_SHARE = 0.5
 
 
 class EncodingError(ValueError):
@@ -736,17 +738,16 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
                            f"({', '.join(z3_status)}): no verdict", tuple(runs), cases=descriptions)
     if "cvc5" in solvers:
         start = time.perf_counter()
-        cvc5_status = []
-        cvc5_model = None
-        for case, other in zip(kept.cases, encoding.cases, strict=True):
-            # its own form first; the other, equivalent, form if that is not decided in part of the time
-            status, model = worker.solve(names, case.constraints, timeout * CVC5_FIRST_SHARE)
-            if status in ("timeout", "unknown"):
-                status, model = worker.solve(names, other.constraints, timeout * (1 - CVC5_FIRST_SHARE))
-            cvc5_status.append(status)
-            if status != "unsat":
-                cvc5_model = model
-                break
+        cvc5_status, cvc5_model = _cvc5_cases(worker, names, kept, encoding, timeout * CVC5_FULL_SHARE)
+        on_subset: tuple[str, ...] = ()
+        if "sat" not in cvc5_status and any(st != "unsat" for st in cvc5_status):
+            # a subset's infeasibility implies the set's: ask cvc5 about the subset that z3 finds infeasible
+            core = z3_core(instance, chosen, timeout, worker)
+            if core is not None and len(core) < len(chosen):
+                core_kept = encode(instance, core, divide_monomials=False)
+                cvc5_status, cvc5_model = _cvc5_cases(worker, names, core_kept, core_kept.divided(),
+                                                      timeout * (1 - CVC5_FULL_SHARE))
+                on_subset = core
         run = SolverRun("cvc5", _overall(cvc5_status), time.perf_counter() - start, tuple(cvc5_status))
         runs.append(run)
         if run.status == "sat":
@@ -758,11 +759,56 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
         if run.status != "unsat":
             return SmtDecision("undecided", chosen, f"z3 says unsat, cvc5 answered {run.status}: no verdict",
                                tuple(runs), cases=descriptions)
+        if on_subset:
+            return SmtDecision("infeasible", chosen, f"unsat from z3 on each of the {len(encoding.cases)} "
+                               f"case(s); unsat from cvc5 on every case of the subset {', '.join(on_subset)} "
+                               "(z3's infeasible subset; a subset's infeasibility implies the set's)",
+                               tuple(runs), cases=descriptions)
     agreed = " and ".join(r.solver for r in runs)
     return SmtDecision("infeasible" if "cvc5" in solvers and "z3" in solvers else "undecided", chosen,
                        f"unsat from {agreed} on each of the {len(encoding.cases)} case(s)"
                        + ("" if len(runs) == 2 else "; infeasible needs both z3 and cvc5"),
                        tuple(runs), cases=descriptions)
+
+
+def _cvc5_cases(worker: Cvc5Worker, names: tuple[str, ...], kept: Encoding, divided: Encoding, timeout: float
+                ) -> tuple[list[str], dict[str, Fraction] | None]:
+    """cvc5 on every case (its own form first, then the divided one), stopping at the first non-unsat."""
+    statuses: list[str] = []
+    for case, other in zip(kept.cases, divided.cases, strict=True):
+        status, model = worker.solve(names, case.constraints, timeout * CVC5_FIRST_SHARE)
+        if status in ("timeout", "unknown"):
+            status, model = worker.solve(names, other.constraints, timeout * (1 - CVC5_FIRST_SHARE))
+        statuses.append(status)
+        if status != "unsat":
+            return statuses, model
+    return statuses, None
+
+
+def z3_core(instance: SpecInstance, subset: Iterable[str] | None = None, timeout: float = DEFAULT_TIMEOUT,
+            worker: Cvc5Worker | None = None, witnesses: dict[str, SpecPointCheck | None] | None = None
+            ) -> tuple[str, ...] | None:
+    """A subset that z3 finds infeasible and minimal for deletion (None if z3 does not find the set
+    infeasible); ``witnesses`` collects, for each kept condition, an exact point of the rest."""
+    names = list(instance.cset.condition_names if subset is None else subset)
+    current = [n for n in names if not isinstance(instance.conditions[n], Num)]
+    for n in names:   # a failing constant condition is a subset by itself
+        e = instance.conditions[n]
+        if isinstance(e, Num) and not (e.value > 0 if instance.cset.condition(n).strict else e.value >= 0):
+            return (n,)
+    first = decide(instance, current, timeout, solvers=("z3",), worker=worker)
+    if not first.runs or first.runs[0].status != "unsat":
+        return None
+    for name in list(current):
+        rest = [n for n in current if n != name]
+        if not rest:
+            continue
+        trial = decide(instance, rest, timeout, solvers=("z3",), worker=worker)
+        if trial.verdict == "undecided" and trial.runs and trial.runs[0].status == "unsat":
+            current = rest
+        elif witnesses is not None:
+            witnesses[name] = trial.witness if trial.verdict == "feasible" else None
+    return tuple(current)
 
 
 def _exact_or_none(instance: SpecInstance, subset: tuple[str, ...], model: Mapping[str, Fraction]
@@ -797,7 +843,9 @@ class InfeasibleSubset:
 
     @property
     def certified(self) -> bool:
-        return self.certificate.verdict == "infeasible" and all(w is not None for w in self.witnesses.values())
+        # a single condition: dropping it leaves the empty set, feasible without a witness
+        return self.certificate.verdict == "infeasible" and (
+            len(self.names) == 1 or all(w is not None for w in self.witnesses.values()))
 
     def to_dict(self) -> dict[str, Any]:
         return {"conditions": list(self.names), "certificate": self.certificate.to_dict(),
@@ -812,25 +860,11 @@ def irreducible_subset(instance: SpecInstance, subset: Iterable[str] | None = No
                        ) -> InfeasibleSubset | None:
     """An irreducible infeasible subset by deletion (z3 guides; the result is certified by both solvers
     and by exact witnesses that dropping any one of its conditions leaves a feasible set)."""
-    names = list(instance.cset.condition_names if subset is None else subset)
-    constant = {n: e for n, e in instance.conditions.items() if n in names and isinstance(e, Num)}
-    for n, e in constant.items():
-        strict = instance.cset.condition(n).strict
-        if not (e.value > 0 if strict else e.value >= 0):
-            cert = decide(instance, (n,), timeout, worker=worker)
-            return InfeasibleSubset((n,), cert, {n: None})
-    current = [n for n in names if n not in constant]
     witnesses: dict[str, SpecPointCheck | None] = {}
-    for name in list(current):
-        rest = [n for n in current if n != name]
-        if not rest:
-            witnesses[name] = None
-            continue
-        trial = decide(instance, rest, timeout, solvers=("z3",), worker=worker)
-        if trial.verdict == "undecided" and trial.runs and trial.runs[0].status == "unsat":
-            current = rest            # z3 says the rest is still infeasible: drop the condition
-        else:
-            witnesses[name] = trial.witness if trial.verdict == "feasible" else None
+    core = z3_core(instance, subset, timeout, worker, witnesses)
+    if core is None:
+        return None
+    current = list(core)
     full = decide(instance, current, timeout, worker=worker)
     if full.verdict != "infeasible":
         return None

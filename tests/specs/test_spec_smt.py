@@ -168,3 +168,13 @@ def test_every_case_keeps_the_domain_of_every_unknown(divide: bool) -> None:
         for i in range(n):
             x = smt.Poly.var(n, i)
             assert any(c.poly.key() == x.key() and c.strict for c in case.constraints), encoding.names[i]
+
+
+def test_cvc5_falls_back_to_z3s_infeasible_subset_where_the_full_set_is_too_hard() -> None:
+    """At k1 = 6.1, k3 = 0.6, c = 1.5 cvc5 does not settle the full paper set within 15 s, but does its
+    subset (45), (46), (47), lemma3 in well under a second: a subset's infeasibility implies the set's."""
+    inst = instance("paper", k1="6.1", k3="0.6", c="1.5")
+    decision = smt.decide(inst, timeout=30)
+    assert decision.verdict == "infeasible", decision.reason
+    assert reduction.decide(condition_set("paper"), PAPER_PLANT.replace(c=Fraction(3, 2)),
+                            PAPER_GAINS.replace(k1=Fraction(61, 10), k3=Fraction(3, 5))).feasible is False
