@@ -48,7 +48,7 @@ def register(sub: Any, common_parser: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.spec is not None:
         return spec_check.run(args, render)
-    args.mode = args.mode or "paper"
+    args.mode = spec_check.builtin_mode(args.mode)
     design, aux_values = resolve_design(args.gains, overrides_from(args))
     if aux_values:
         missing = [n for n in AUX_FIELDS if n not in aux_values]

@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
-from stabcheck.model.conditions import CONDITION_SETS, ConditionSet
+from stabcheck.model.conditions import CONDITION_SETS, MODES, ConditionSet
 from stabcheck.model.params import Design, Plant, rational_entry
 from stabcheck.model.spec import Spec, SpecConditionSet, SpecInstance, SpecPointCheck, builtin_spec, load_spec
 from stabcheck.search import reduction, smt
@@ -60,6 +60,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             action.choices = None
             action.default = None
             action.help = (action.help or "") + "; with --spec, a mode of the spec (default: its default_mode)"
+
+
+def builtin_mode(mode: str | None) -> str:
+    """``--mode`` without ``--spec``: one of the built-in modes (default paper), refused as argparse would."""
+    if mode is None:
+        return "paper"
+    if mode not in MODES:
+        raise CommandError(f"argument --mode: invalid choice: {mode!r} (choose from "
+                           f"{', '.join(repr(m) for m in MODES)})")
+    return mode
 
 
 @dataclass(frozen=True)
