@@ -462,6 +462,7 @@ def monotonicity(node: Node, name: str, sign_of_name: Callable[[str], Signs]) ->
         if base <= frozenset({-1}) or (base <= frozenset({-1, 0}) and n > 0):
             return m * (1 if n > 0 else -1) * (1 if (n - 1) % 2 == 0 else -1)
         return None
+    assert isinstance(node, Call)
     ms = [monotonicity(a, name, sign_of_name) for a in node.args]
     if any(m is None for m in ms):
         return None
@@ -472,9 +473,9 @@ def monotonicity(node: Node, name: str, sign_of_name: Callable[[str], Signs]) ->
         if s <= frozenset({-1, 0}):
             return None if ms[0] is None else -ms[0]
         return None
-    out = 0
+    out: int | None = 0
     for m in ms:
-        out = _combine(out, m)  # type: ignore[arg-type]
+        out = _combine(out, m)
         if out is None:
             return None
     return out
@@ -1183,10 +1184,10 @@ class _Reader:
                     f"{what}: the denominator {unparse(bad_div)} can be 0 on the domain (signs it can take: "
                     f"{_describe(sign_set(bad_div, signs.__getitem__))}); the sign analysis knows unknowns > 0 "
                     "and each parameter's domain", self.file, line)
-        for c in conditions:
-            if c.scale is not None and sign_set(c.scale, signs.__getitem__) != POS:
-                raise SpecStructureError(f"condition {c.name}: scale {unparse(c.scale)} must be > 0 on the "
-                                         "domain", self.file, c.line)
+        for cond in conditions:
+            if cond.scale is not None and sign_set(cond.scale, signs.__getitem__) != POS:
+                raise SpecStructureError(f"condition {cond.name}: scale {unparse(cond.scale)} must be > 0 on "
+                                         "the domain", self.file, cond.line)
         used_constants, use = self.directions(mname, mtable, conditions, defs, constants, signs)
         summary = str(mtable.get("summary", ""))
         changes = mtable.get("changes", [])

@@ -418,12 +418,12 @@ def _encode(instance: SpecInstance, subset: Iterable[str] | None) -> Encoding:
                 constraints.append(_constraint(D, s, True, None, f"denominator {text} {'>' if s > 0 else '<'} 0"))
         unique: list[Constraint] = []
         seen_keys: set[tuple[Any, bool]] = set()
-        for c in constraints:
-            key = (c.poly.key(), c.strict)
-            if c.tag is None and (key in seen_keys or _constant_true(c)):
+        for item in constraints:
+            key = (item.poly.key(), item.strict)
+            if item.tag is None and (key in seen_keys or _constant_true(item)):
                 continue
             seen_keys.add(key)
-            unique.append(c)
+            unique.append(item)
         constraints = unique
         cases.append(Case(", ".join(described) or "no case split", tuple(constraints)))
     return Encoding(names, chosen, tuple(cases), tuple(constant_false))
