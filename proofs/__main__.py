@@ -1,6 +1,7 @@
 """``python -m proofs``: the audit table, ``--json``, or ``--errata FILE``.
 
-Exit status 0 when every check ran (whatever the findings), 2 if a check crashed.
+Exit status 0 when every check ran (whatever the findings), 2 if a check crashed,
+130 when interrupted (Ctrl-C), with a one-line message and no traceback.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from pathlib import Path
 
 from . import audit, errata
 
+#: the conventional exit status of a program ended by SIGINT (128 + 2)
+EXIT_INTERRUPTED = 130
+
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m proofs",
@@ -23,6 +27,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         steps = audit.run_audit()
+    except KeyboardInterrupt:
+        print("proofs: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except Exception as exc:  # a check that crashes is a failure of the audit, not a finding
         print(f"proofs: a check failed to run: {exc!r}", file=sys.stderr)
         return 2

@@ -108,3 +108,18 @@ def test_cli_exit_status_2_when_a_check_crashes(monkeypatch: pytest.MonkeyPatch,
     monkeypatch.setattr(proofs.audit, "run_audit", broken)
     assert main([]) == 2
     assert "failed to run" in capsys.readouterr().err
+
+
+def test_cli_interrupt_ends_with_one_line_and_status_130(monkeypatch: pytest.MonkeyPatch,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    """Ctrl-C while the audit runs: exit 130, one line on stderr, no traceback."""
+    import proofs.audit
+    from proofs.__main__ import main
+
+    def interrupted() -> None:
+        raise KeyboardInterrupt
+    monkeypatch.setattr(proofs.audit, "run_audit", interrupted)
+    assert main([]) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip() == "proofs: interrupted"
+    assert "Traceback" not in captured.err + captured.out

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
@@ -46,13 +47,22 @@ def test_tanh_facts_57_58_59(ub: float, uM: float) -> None:
     assert abs(ub * eta) <= uM / 2
 
 
-@given(positive, positive, st.floats(0.001, 0.999), st.floats(-1, 1), positive)
-def test_sandwich_35_36(Ha: float, Hb: float, varpi: float, frac: float, _unused: float) -> None:
+#: exact rationals: the equality cases (frac = +-1, varpi -> 0) are part of the claim, so no tolerance
+fractions = st.fractions(min_value=Fraction(1, 10 ** 6), max_value=10 ** 6, max_denominator=10 ** 6)
+
+
+@given(fractions, fractions, st.fractions(Fraction(1, 1000), Fraction(999, 1000), max_denominator=10 ** 6),
+       st.fractions(-1, 1, max_denominator=10 ** 6))
+@example(Fraction(1), Fraction(1), Fraction(1, 2), Fraction(1))
+@example(Fraction(1), Fraction(1), Fraction(1, 2), Fraction(-1))
+def test_sandwich_35_36(Ha: Fraction, Hb: Fraction, varpi: Fraction, frac: Fraction) -> None:
+    """(35)-(36) in exact arithmetic, including the equality cases |Hc| = varpi Hb."""
     Hc = frac * varpi * Hb                      # |Hc| <= varpi Hb, i.e. (34)
     H = Ha + Hb + Hc
     assert (1 - varpi) * Hb <= Hb + Hc <= (1 + varpi) * Hb
-    sigma1, sigma2 = min(1 - varpi, 1), max(1 + varpi, 1)
-    assert sigma1 * (Ha + Hb) <= H * (1 + 1e-12) and H <= sigma2 * (Ha + Hb) * (1 + 1e-12)
+    sigma1, sigma2 = min(1 - varpi, Fraction(1)), max(1 + varpi, Fraction(1))
+    assert sigma1 * (Ha + Hb) <= H <= sigma2 * (Ha + Hb)
+    assert sigma1 == 1 - varpi and sigma2 == 1 + varpi
 
 
 @given(st.floats(0, 10), st.floats(0, 1))
