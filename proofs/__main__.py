@@ -1,7 +1,11 @@
-"""``python -m proofs``: the audit table, ``--json``, or ``--errata FILE``.
+"""``python -m proofs``: the audit table, ``--json``, ``--errata FILE`` or ``--audit-doc FILE``.
 
-Exit status 0 when every check ran (whatever the findings), 2 if a check crashed,
-130 when interrupted (Ctrl-C), with a one-line message and no traceback.
+Exit status: 0 when every check ran and every row about the checker's own objects
+(``checker ...``: the constants and conditions of ``stabcheck.model.conditions``) is
+verified, whatever the findings about the paper; 1 when one of those rows is an
+error or undecided (the checker uses something the derivation does not support);
+2 if a check crashed; 130 when interrupted (Ctrl-C), with a one-line message and no
+traceback.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from pathlib import Path
 
 from . import audit, errata
 
+EXIT_OK, EXIT_CHECKER, EXIT_CRASH = 0, 1, 2
 #: the conventional exit status of a program ended by SIGINT (128 + 2)
 EXIT_INTERRUPTED = 130
 
@@ -24,31 +29,44 @@ def main(argv: Sequence[str] | None = None) -> int:
                                      description="Machine-checked audit of the proof of Section III.")
     parser.add_argument("--json", action="store_true", help="print the steps as a JSON list")
     parser.add_argument("--errata", metavar="FILE", help="write the errata (markdown) to FILE")
+    parser.add_argument("--audit-doc", metavar="FILE",
+                        help="write the method page with the rule and every row's findings (markdown) to FILE")
     args = parser.parse_args(argv)
     try:
-        steps = audit.run_audit()
+        return _run(args)
     except KeyboardInterrupt:
         print("proofs: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+
+
+def _run(args: argparse.Namespace) -> int:
+    try:
+        steps = audit.run_audit()
     except Exception as exc:  # a check that crashes is a failure of the audit, not a finding
         print(f"proofs: a check failed to run: {exc!r}", file=sys.stderr)
-        return 2
+        return EXIT_CRASH
+    failures = audit.checker_failures(steps)
+    status = EXIT_CHECKER if failures else EXIT_OK
+    for row in failures:
+        print(f"proofs: {row.step}: {row.status.value}: {row.reason}", file=sys.stderr)
     if args.errata:
         Path(args.errata).write_text(errata.render(steps))
+    if args.audit_doc:
+        Path(args.audit_doc).write_text(errata.render_audit_doc(steps))
     if args.json:
         json.dump([s.to_dict() for s in steps], sys.stdout, indent=2)
         sys.stdout.write("\n")
-        return 0
-    if args.errata:
-        print(f"wrote {args.errata}")
-        return 0
+        return status
+    if args.errata or args.audit_doc:
+        print("wrote " + ", ".join(f for f in (args.errata, args.audit_doc) if f))
+        return status
     width = max(len(s.step) for s in steps)
     for s in steps:
         reason = textwrap.shorten(s.reason, 100, placeholder="...")
         print(f"{s.step:<{width}}  {s.status.value:<8}  {reason}")
-    counts = audit.summary()
+    counts = audit.summary(steps)
     print("\n" + ", ".join(f"{n} {k}" for k, n in counts.items()))
-    return 0
+    return status
 
 
 if __name__ == "__main__":

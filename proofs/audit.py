@@ -10,7 +10,7 @@ import sympy as sp
 from . import symbols
 from .core import Claim, ProofStep, Status
 from .lemmas import lemma1_printed_claim, lemma1_sharp_claim, lemma1_step, lemma2_step, log_bound_step
-from .steps import conclusion, conditions, derivatives, design, lyapunov, reduction, sharpened
+from .steps import checker, conclusion, conditions, derivatives, design, lyapunov, reduction, sharpened, theorem
 
 #: the equation numbers the audit must cover
 EQUATIONS = tuple(f"({n})" for n in range(10, 62))
@@ -18,10 +18,10 @@ EQUATIONS = tuple(f"({n})" for n in range(10, 62))
 
 @lru_cache(maxsize=1)
 def run_audit() -> tuple[ProofStep, ...]:
-    """Every step: Lemmas 1-2, (10)-(61), Theorem 1, the sharpened set and the reduction."""
+    """Every step: Lemmas 1-2, (10)-(61), Theorem 1, the condition sets, the reduction and the checker's objects."""
     rows: list[ProofStep] = [lemma1_step(), lemma2_step(), log_bound_step()]
     rows += design.steps() + lyapunov.steps() + derivatives.steps() + conditions.steps()
-    rows += conclusion.steps() + sharpened.steps() + reduction.steps()
+    rows += conclusion.steps() + theorem.steps() + sharpened.steps() + reduction.steps() + checker.steps()
     equations = [r for r in rows if re.fullmatch(r"\(\d+\)", r.step)]
     others = [r for r in rows if not re.fullmatch(r"\(\d+\)", r.step)]
     equations.sort(key=lambda r: int(r.step.strip("()")))
@@ -62,14 +62,23 @@ def inequality_claims() -> dict[str, Claim]:
     return out
 
 
+#: rows about the checker's own objects (stabcheck.model.conditions): a failure there is a failure of the package
+CHECKER_PREFIX = "checker "
+
+
+def checker_failures(rows: tuple[ProofStep, ...] | list[ProofStep]) -> list[ProofStep]:
+    """The rows about the checker's objects that are not verified (error or undecided)."""
+    return [r for r in rows if r.step.startswith(CHECKER_PREFIX) and r.status is not Status.VERIFIED]
+
+
 def by_step() -> dict[str, ProofStep]:
     """The audit indexed by step name."""
     return {r.step: r for r in run_audit()}
 
 
-def summary() -> dict[str, int]:
-    """How many steps have each status."""
+def summary(rows: tuple[ProofStep, ...] | list[ProofStep] | None = None) -> dict[str, int]:
+    """How many steps (default: of the full audit) have each status."""
     counts = {s.value: 0 for s in Status}
-    for r in run_audit():
+    for r in (run_audit() if rows is None else rows):
         counts[r.status.value] += 1
     return counts

@@ -25,37 +25,91 @@ import sympy as sp
 
 
 class Status(StrEnum):
-    """The verdict on one step."""
+    """The verdict on one step, given by :meth:`Findings.status` (the one rule for every row)."""
 
     VERIFIED = "verified"
     MISPRINT = "misprint"
     ERROR = "error"
     GAP = "gap"
+    UNDECIDED = "undecided"
+
+
+#: the rule, as documented in docs/proof-audit.md (printed by ``python -m proofs --audit-doc``)
+RULE = (
+    "Each row states a claim and what it rests on. The computation records four findings: "
+    "certified (a sympy certificate or identity proves the claim for every admissible value of its "
+    "stated range), refuted (explicit admissible values or functions at which the claim, read as printed, "
+    "is false), symbol fix (replacing one printed symbol by the one the derivation means -- notation, not "
+    "a constant or a range -- gives a certified claim), inference refuted (an explicit example satisfies "
+    "every premise the step cites but not its conclusion). Then: certified -> verified; refuted with a "
+    "symbol fix -> misprint; refuted without one -> error; not refuted but inference refuted -> gap; "
+    "none of these -> undecided. A certified claim that is also refuted is a contradiction and stops the audit."
+)
+
+
+@dataclass(frozen=True)
+class Findings:
+    """What the computation found about a step's claim; :meth:`status` applies :data:`RULE`."""
+
+    certified: bool
+    refuted: bool = False
+    symbol_fix: bool = False
+    inference_refuted: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("certified", "refuted", "symbol_fix", "inference_refuted"):
+            object.__setattr__(self, name, bool(getattr(self, name)))       # sympy's true/false -> bool
+        if self.certified and (self.refuted or self.inference_refuted):
+            raise ValueError("a claim cannot be both certified and refuted: the audit contradicts itself")
+
+    def status(self) -> Status:
+        """The rule: verified / misprint / error / gap / undecided."""
+        if self.certified:
+            return Status.VERIFIED
+        if self.refuted:
+            return Status.MISPRINT if self.symbol_fix else Status.ERROR
+        if self.inference_refuted:
+            return Status.GAP
+        return Status.UNDECIDED
+
+    def to_dict(self) -> dict[str, bool]:
+        return {"certified": self.certified, "refuted": self.refuted, "symbol_fix": self.symbol_fix,
+                "inference_refuted": self.inference_refuted}
+
+
+#: a definition proves nothing and can be wrong only where it is used: verified, checked at its uses
+DEFINITION = Findings(certified=True)
 
 
 @dataclass(frozen=True)
 class ProofStep:
-    """One audited step: equation number, the claim, its status, the evidence and the fix.
+    """One audited step: equation number, the claim, the findings (hence the status), the evidence and the fix.
 
     ``reason`` is the one-line summary shown in the table; ``to_dict`` gives the
-    JSON record (keys step, status, claim, evidence, corrected).
+    JSON record (keys step, status, claim, evidence, corrected, findings).
     """
 
     step: str
     claim: str
-    status: Status
+    findings: Findings
     reason: str
     evidence: str
     corrected: str | None = None
 
     def __post_init__(self) -> None:
-        if self.status is not Status.VERIFIED and not self.corrected:
+        if not isinstance(self.findings, Findings):
+            raise TypeError(f"step {self.step}: the status is computed from Findings, got {self.findings!r}")
+        if self.status in (Status.MISPRINT, Status.ERROR, Status.GAP) and not self.corrected:
             raise ValueError(f"step {self.step}: a {self.status.value} step needs a corrected form")
+
+    @property
+    def status(self) -> Status:
+        return self.findings.status()
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON record of the step."""
         return {"step": self.step, "status": self.status.value, "claim": self.claim,
-                "evidence": self.evidence, "corrected": self.corrected}
+                "evidence": self.evidence, "corrected": self.corrected, "findings": self.findings.to_dict()}
 
 
 @dataclass(frozen=True)

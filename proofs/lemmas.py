@@ -18,7 +18,8 @@ from typing import Any
 
 import sympy as sp
 
-from .core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
+from .core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, Findings, ProofStep, Term, is_zero, square
+from .decide import sign_changes
 from .symbols import Ip, Ip2, integral_square, nu, s
 
 psi1, psi2 = sp.symbols("psi1 psi2", real=True)
@@ -86,7 +87,7 @@ def lemma1_step() -> ProofStep:
     sharp = lemma1_sharp_claim().check()
     # the printed form does not imply the sharp one: at psi1 = nu psi2 the sharp form is tight
     tight = sp.simplify((psi1 ** 2 / (2 * nu) + nu * psi2 ** 2 / 2 - psi1 * psi2).subs(psi1, nu * psi2))
-    status = Status.VERIFIED if printed.ok and sharp.ok and tight == 0 else Status.GAP
+    status = Findings(certified=printed.ok and sharp.ok and tight == 0)
     return ProofStep(
         "Lemma 1", "psi1 psi2 <= psi1^2/nu + nu psi2^2 for nu > 0", status,
         "true; the proof mostly uses the sharper psi1 psi2 <= psi1^2/(2nu) + nu psi2^2/2",
@@ -94,7 +95,7 @@ def lemma1_step() -> ProofStep:
         f"Sharp form: slack = (psi1 - nu psi2)^2/(2nu) ({sharp.describe()}), tight at psi1 = nu psi2, "
         "so it is not a consequence of the printed form with any single nu. Used: sharp form in "
         "(30) (nu = 1), (33), (41) (chi1, chi2), (43) (chi4); printed form in (42) (nu = 1/chi3).",
-        None if status is Status.VERIFIED else "psi1 psi2 <= psi1^2/(2nu) + nu psi2^2/2")
+        None if status.certified else "psi1 psi2 <= psi1^2/(2nu) + nu psi2^2/2")
 
 
 # --- Lemma 2 and the Poincare-Wirtinger inequality ---------------------------------
@@ -140,19 +141,38 @@ def lemma2_counterexample(length: int = 3) -> dict[str, Any]:
             "violated": bool(f["Ip"] > length * f["Ip2"])}
 
 
+@cache
+def lemma2_integrated_family() -> dict[str, Any]:
+    """p = sin(pi z/(2s)) for every s: int p^2 - s int p'^2 = s/2 - pi^2/8, zero exactly at s = pi^2/4.
+
+    The sign change is located symbolically (:func:`proofs.decide.sign_changes`): the
+    integrated form int p^2 <= s int p'^2 fails for every s > pi^2/4 along this family.
+    """
+    zz = sp.symbols("z", positive=True)
+    f = field_integrals(eigenfunction(s, zz), sp.Integer(0), s, zz)
+    gap = sp.factor(sp.simplify(f["Ip"] - s * f["Ip2"]))
+    roots = sign_changes(gap, s)
+    beyond = bool(gap.subs(s, 2 * roots[0]) > 0) if roots else False
+    return {"family": "p = sin(pi z/(2s))", "int p^2 - s int p'^2": gap, "sign change at s": roots,
+            "positive beyond": beyond}
+
+
 def lemma2_step() -> ProofStep:
     """Lemma 2 (6): pointwise, true for every s."""
     kernel = cauchy_schwarz_kernel_ok()
-    status = Status.VERIFIED if kernel else Status.GAP
+    status = Findings(certified=kernel)
+    family = lemma2_integrated_family()
     return ProofStep(
         "Lemma 2", "psi(0,t) = 0 implies psi(z,t)^2 <= s int_0^s psi'^2 dz", status,
         "true pointwise (Cauchy-Schwarz); integrated over [0,s] it gives s^2, not s",
         "psi(z)^2 = (int_0^z psi')^2 <= z int_0^z psi'^2 <= s int_0^s psi'^2; the Lagrange identity "
         "z int f^2 - (int f)^2 = (1/2) int int (f(a)-f(b))^2 is checked by sympy for a generic cubic f. "
         "Integrated over [0,s]: int psi^2 <= s^2 int psi'^2 (even s^2/2 from the z-weighted form). "
-        f"The form int psi^2 <= s int psi'^2 used in (33), (42) is false for s > pi^2/4: "
-        f"{lemma2_counterexample()}.",
-        None if status is Status.VERIFIED else "psi^2 <= s int psi'^2")
+        f"The form int psi^2 <= s int psi'^2 used in (33), (42) is false for every s > pi^2/4: along "
+        f"{family['family']}, int p^2 - s int p'^2 = {sp.sstr(family['int p^2 - s int p' + chr(39) + '^2'])}, "
+        f"zero at s = {', '.join(sp.sstr(r) for r in family['sign change at s'])} and positive beyond "
+        f"({family['positive beyond']}).",
+        None if status.certified else "psi^2 <= s int psi'^2")
 
 
 def picone_identity_ok() -> bool:
@@ -178,7 +198,7 @@ def wirtinger_step() -> ProofStep:
     ok = picone and boundary_s and limit0 and sharp
     return ProofStep(
         "Poincare-Wirtinger", "p(0) = 0 implies int_0^s p^2 <= (4 s^2/pi^2) int_0^s p'^2, sharp",
-        Status.VERIFIED if ok else Status.GAP,
+        Findings(certified=ok),
         "Picone identity with sin(pi z/(2s)); equality at that eigenfunction",
         "with k = pi/(2s): p'^2 - k^2 p^2 = (p' - k cot(kz) p)^2 + (k cot(kz) p^2)' (sympy); integrate over "
         "[0,s]: the boundary term vanishes at s (cot(pi/2) = 0) and at 0, since p(z)^2 k cot(kz) <= "
@@ -193,7 +213,7 @@ def pi_lower_step(pi_lower: Fraction) -> ProofStep:
     """The rational PI_LOWER of stabcheck.model.conditions is below pi, so 4s^2/PI_LOWER^2 >= 4s^2/pi^2."""
     below = bool(sp.Rational(pi_lower.numerator, pi_lower.denominator) < sp.pi)
     return ProofStep(
-        "PI_LOWER", f"PI_LOWER = {pi_lower} < pi", Status.VERIFIED if below else Status.ERROR,
+        "checker PI_LOWER", f"the checker's PI_LOWER = {pi_lower} < pi", Findings(certified=below, refuted=not below),
         "rational lower bound of pi, so the sharpened C = 4s^2/PI_LOWER^2 is a valid constant",
         f"sympy compares the rational {pi_lower} with pi exactly: {'below' if below else 'NOT below'}; "
         "hence C = 4 s^2/PI_LOWER^2 >= 4 s^2/pi^2.",
@@ -214,7 +234,7 @@ def log_bound_step() -> ProofStep:
     ok = log_bound_ok()
     return ProofStep(
         "log-bound", "ln(B^2/(B^2 - v1^2)) <= v1^2/(B^2 - v1^2) for |v1| < B ([49], used in (52))",
-        Status.VERIFIED if ok else Status.GAP, "ln(1 + x) <= x with x = v1^2/(B^2 - v1^2)",
+        Findings(certified=ok), "ln(1 + x) <= x with x = v1^2/(B^2 - v1^2)",
         "B^2/(B^2 - v1^2) = 1 + x with x = v1^2/(B^2 - v1^2) >= 0; f(x) = x - ln(1+x) has f(0) = 0 and "
         "f'(x) = x/(1+x) >= 0 (sympy).", None if ok else "unproved")
 

@@ -13,10 +13,10 @@ from typing import Any
 
 import sympy as sp
 
-from .. import symbols as sym
-from ..core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
+from ..core import INTEGRAL_SQUARE, SQUARE, Claim, Fact, Findings, ProofStep, Term, is_zero, square
 from ..lemmas import LEMMA2_POINTWISE, LOG_BOUND, NONNEGATIVE_H, cosh_facts_ok
 from ..symbols import Hb_of, Id2, Ip2, L, M, Pds, Ps, Q, T, X, dd, k4, m, s, v1, v2, v3, zeta
+from . import nussbaum
 from .conditions import ASSUMPTION1
 
 tau1, tau2, tau3, tau4, sigma3, rho0, sigma = sp.symbols("tau1 tau2 tau3 tau4 sigma3 rho0 sigma",
@@ -179,7 +179,7 @@ def step_52() -> ProofStep:
     point = {v1: 0, Lz: 1, tau1: 1, dd: 1, rho0: 1, v2: 0, v3: 0, Ps: 0, Pds: 0, Ip2: 0, Id2: 0, X: 0,
              c44: 0, c45: 0, c46: 0, tau2: 1, tau3: 1, tau4: 1, k4: 1, Q: 1}
     slack = (rhs_52(Lz) - lhs_52()).subs(point)
-    status = Status.MISPRINT if intended.ok and not printed.ok and slack < 0 else Status.ERROR
+    status = Findings(certified=printed.ok, refuted=not printed.ok and slack < 0, symbol_fix=intended.ok)
     return ProofStep(
         "(52)", "dH/dt <= -tau1 ln(B^2/(B^2 - z1^2)) - tau2 int p'^2 - tau3 int pdot^2 + rho0 - tau4 v2^2 "
         "- k4 v3^2 + (1/omega_x)(eta N - 1) xdot", status,
@@ -192,22 +192,23 @@ def step_52() -> ProofStep:
 
 
 def step_56() -> ProofStep:
+    """(56): true with rho = rho(t); a constant rho does not follow from (54) (the family of :mod:`.nussbaum`)."""
     identity = rho_identity_ok()
     path = rho_along_path()
+    family = nussbaum.unbounded_family()
     return ProofStep(
-        "(56)", "H(t) <= H(0) e^{-sigma t} + rho/sigma, rho = rho0 + (sigma/omega_x) int_0^t (eta N - 1) xdot "
-        "e^{-sigma(t-tau)} dtau", Status.GAP,
-        "true with rho = rho(t), but rho is neither constant nor shown positive or bounded",
+        "(56)", "H(t) <= H(0) e^{-sigma t} + rho/sigma with a constant rho > 0 (as (32) states), rho = rho0 + "
+        "(sigma/omega_x) int_0^t (eta N - 1) xdot e^{-sigma(t-tau)} dtau",
+        Findings(certified=False, inference_refuted=identity and family["refutes"]),
+        "true with rho = rho(t); a constant rho does not follow from (54): a family meeting its premises has H unbounded",
         f"sympy: right side of (55) = H(0) e^(-sigma t) + rho/sigma - rho0 e^(-sigma t)/sigma ({identity}), so "
-        f"the inequality holds with a t-dependent rho. The formula does not make rho positive or bounded: "
-        f"{path}. A bounded rho needs the Nussbaum lemma ('Lemma 3 in [50]'), which requires the unknown "
-        "gain eta(t) = sech^2(ub/uM) to stay in a fixed [eta_min, 1] with eta_min > 0, i.e. sup |ub| < oo "
-        "a priori; but inf_ub eta = 0 and the paper derives the boundedness of ub only afterwards, from "
-        "that of eps = N(x) epsbar, which needs x bounded: the argument is circular. The lemma also gives "
-        "boundedness only on the maximal interval [0, t_f) of existence, and the resulting bound depends on "
-        "x(0) and the trajectory.",
-        "H(t) <= H(0) e^{-sigma t} + rho(t)/sigma for t in [0, t_f); a constant rho = sup rho(t) < oo needs "
-        "eta(t) >= eta_min > 0 on [0, t_f) (e.g. an a priori bound on ub) and t_f = oo")
+        f"the inequality holds with the t-dependent rho(t). The formula does not make rho positive: along "
+        f"x(tau) = tau, eta = 1, {path}. Nor does (54) make it bounded ('Lemma 3 in [50]'): "
+        f"{nussbaum.describe()} The Nussbaum argument also needs the solution to exist on [0, oo), and its "
+        "bound depends on x(0) and the trajectory.",
+        "H(t) <= H(0) e^{-sigma t} + rho(t)/sigma for t in [0, t_f); a constant rho = sup rho(t) < oo needs a "
+        "hypothesis that excludes a time-varying control coefficient eta (the family above has eta in "
+        "[eta_lo, 1], eta_lo > 0) and t_f = oo")
 
 
 def steps() -> list[ProofStep]:
@@ -223,122 +224,61 @@ def steps() -> list[ProofStep]:
     return [
         step_52(),
         ProofStep("(53)", "dH/dt <= -sigma3 (Ha + Hb) + (1/omega_x)(eta N - 1) xdot + rho0, sigma3 = min(2 tau1, "
-                  "2 tau4/M, 2 k4/M, 2 tau2/(zeta T), 2 tau3/(zeta m))", Status.VERIFIED if c53.ok else Status.ERROR,
+                  "2 tau4/M, 2 k4/M, 2 tau2/(zeta T), 2 tau3/(zeta m))", Findings(certified=c53.ok),
                   "term by term: each rate times its part of Ha + Hb, sigma3 the smallest",
                   f"slack = (2tau1 - sigma3) L/2 + (2tau4/M - sigma3) M v2^2/2 + (2k4/M - sigma3) M v3^2/2 + "
                   f"(2tau2/(zeta T) - sigma3) zeta T int p'^2/2 + (2tau3/(zeta m) - sigma3) zeta m int pdot^2/2, "
                   f"coefficients >= 0 since sigma3 is the minimum: {c53.describe()}.",
                   None if c53.ok else "see evidence"),
         ProofStep("(54)", "dH/dt <= -sigma H + (1/omega_x)(eta N - 1) xdot + rho0, sigma = sigma3/sigma2",
-                  Status.VERIFIED if c54.ok else Status.ERROR, "uses the upper half H <= sigma2 (Ha + Hb) of (36)",
+                  Findings(certified=c54.ok), "uses the upper half H <= sigma2 (Ha + Hb) of (36)",
                   f"slack = (sigma3/sigma2)(sigma2 (Ha + Hb) - H): {c54.describe()}.",
                   None if c54.ok else "see evidence"),
         ProofStep("(55)", "H(t) <= H(0) e^{-sigma t} + (e^{-sigma t}/omega_x) int_0^t (eta N - 1) xdot e^{sigma tau} "
-                  "+ (rho0/sigma)(1 - e^{-sigma t})", Status.VERIFIED if all(comp.values()) else Status.ERROR,
+                  "+ (rho0/sigma)(1 - e^{-sigma t})", Findings(certified=all(comp.values())),
                   "comparison lemma: (H e^{sigma t})' <= ((1/omega_x)(eta N - 1) xdot + rho0) e^{sigma t}",
                   f"sympy: {comp}; integrating the differential inequality over [0, t] (monotonicity of "
                   "the integral) gives (55). Holds on the interval of existence of the solution.",
                   None if all(comp.values()) else "see evidence"),
         step_56(),
-        ProofStep("(57)", "|uo(ub)| = uM |tanh(ub/uM)| <= uM", Status.VERIFIED if tanh["(57)"] else Status.ERROR,
+        ProofStep("(57)", "|uo(ub)| = uM |tanh(ub/uM)| <= uM", Findings(certified=tanh["(57)"]),
                   "1 - tanh^2 = sech^2 > 0; holds for every ub, whatever the proof",
                   f"sympy: 1 - tanh(w)^2 - sech(w)^2 = 0 ({tanh['(57)']}).", None if tanh["(57)"] else "x"),
-        ProofStep("(58)", "|d uo/d ub| = 4/(e^{ub/uM} + e^{-ub/uM})^2 <= 1", Status.VERIFIED if tanh["(58)"]
-                  else Status.ERROR, "(e^w + e^-w)^2 - 4 = (e^w - e^-w)^2 >= 0",
+        ProofStep("(58)", "|d uo/d ub| = 4/(e^{ub/uM} + e^{-ub/uM})^2 <= 1", Findings(certified=tanh["(58)"]),
+                  "(e^w + e^-w)^2 - 4 = (e^w - e^-w)^2 >= 0",
                   f"sympy: 1 - 4/(e^w + e^-w)^2 = (e^w - e^-w)^2/(e^w + e^-w)^2 ({tanh['(58)']}).",
                   None if tanh["(58)"] else "x"),
-        ProofStep("(59)", "|(d uo(ub)/d uo) ub| = |4 ub/(e^{ub/uM} + e^{-ub/uM})^2| <= uM/2",
-                  Status.MISPRINT if tanh["(59)"] else Status.ERROR,
-                  "d uo/d uo printed for d uo/d ub; the bound itself holds (sharp constant 0.4477 uM)",
-                  f"with w = ub/uM: |ub eta| <= uM/2 iff 2|w| <= cosh(w)^2; cosh^2 w - 2w = (sinh^2 w - w^2) + "
-                  f"(w - 1)^2 for w >= 0 and sinh w >= w (its derivative cosh w - 1 = 2 sinh^2(w/2) >= 0): "
-                  f"{tanh['(59)']}. Read literally, d uo/d uo = 1 and |ub| <= uM/2 is false (ub = uM). "
-                  f"max_w |w| sech^2 w = {peak:.6f} < 1/2.",
-                  "|ub d uo/d ub| = |4 ub/(e^{ub/uM} + e^{-ub/uM})^2| <= uM/2 (indeed <= 0.4478 uM)"),
+        step_59(tanh, peak),
         ProofStep("(60)", "(zeta T/(2s)) p(z,t)^2 <= (zeta T/2) int p'^2 <= Hb <= H/sigma1",
-                  Status.VERIFIED if ok60 else Status.ERROR, "Lemma 2 (pointwise), Hb's other term >= 0, (36)",
+                  Findings(certified=ok60), "Lemma 2 (pointwise), Hb's other term >= 0, (36)",
                   "three certified links: " + "; ".join(x.describe() for x in c60) + ".",
                   None if ok60 else "see evidence"),
-        ProofStep("(61)", "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) [H(0) + rho/sigma]) for all (z,t) in [0,s] x [0,oo)",
-                  Status.GAP if all(x.ok for x in c61) else Status.ERROR,
-                  "valid pointwise in t (keeps H(0), drops e^{-sigma t}); uniform only if sup_t rho(t) < oo",
+        ProofStep("(61)", "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) [H(0) + rho/sigma]) for all (z,t) in [0,s] x [0,oo), "
+                  "rho a constant", Findings(certified=False, inference_refuted=all(x.ok for x in c61)
+                                             and nussbaum.unbounded_family()["refutes"]),
+                  "valid pointwise in t with rho(t); uniform only if sup_t rho(t) < oo, which (56) does not give",
                   "from (60) and (56): " + "; ".join(x.describe() for x in c61) + ". With rho = rho(t) from "
-                  "(56) this is a bound at each t, not a uniform one: see (56).",
+                  "(56) this is a bound at each t; along the family of (56), which meets every premise, rho(t) = "
+                  "sigma (H(t) - H(0) e^{-sigma t}) + rho0 e^{-sigma t} is unbounded, so the right side is too.",
                   "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) [H(0) e^{-sigma t} + rho(t)/sigma]); uniform in t "
                   "under sup_t rho(t) < oo"),
-        *theorem_steps(),
     ]
 
 
-# --- Theorem 1 ---------------------------------------------------------------------
-
-def p2_counterexample(n_values: tuple[int, ...] = (1, 10, 100)) -> dict[str, Any]:
-    """p_n = sin(n z)/n on [0, 1]: int p_n'^2 <= 1/2 + 1/(4n) stays bounded, sup |p_n''| = n does not."""
-    zz = sp.symbols("z", positive=True)
-    rows = {}
-    for n in n_values:
-        p = sp.sin(n * zz) / n
-        energy = sp.integrate(sp.diff(p, zz) ** 2, (zz, 0, 1))
-        curvature = abs(float(sp.diff(p, zz, 2).subs(zz, sp.pi / (2 * n))))
-        rows[n] = {"int p'^2": float(energy), "|p''(pi/(2n))|": curvature}
-    return {"p_n": "sin(n z)/n, s = 1", "values": rows,
-            "bounded energy": all(r["int p'^2"] <= 1 for r in rows.values()),
-            "unbounded curvature": rows[n_values[-1]]["|p''(pi/(2n))|"] >= n_values[-1] - 1e-9}
-
-
-def slope_counterexample(n: int = 100) -> dict[str, Any]:
-    """p' = n on [0, 1/n^2], 0 after (s = 1): int p'^2 = 1 but sup |p'| = n (p' not bounded by H)."""
-    energy = n ** 2 * (1 / n ** 2)
-    return {"p'": f"{n} on [0, 1/{n}^2], 0 on (1/{n}^2, 1]", "int p'^2": energy, "sup |p'|": n}
-
-
-def theorem_steps() -> list[ProofStep]:
-    """Theorem 1: which conclusions follow, what is assumed, what the Nussbaum step needs."""
-    cx2 = p2_counterexample()
-    cx1 = slope_counterexample()
-    w = sp.symbols("w", real=True)
-    inf_eta = sp.limit(1 / sp.cosh(w) ** 2, w, sp.oo)
-    error_ok = cx2["bounded energy"] and cx2["unbounded curvature"]
-    dg_dpd = sp.factor(sp.diff(sym.gamma2_of(sym.Y1, sym.Y2, sym.PP, sym.PD), sym.PD))
-    dg_dpd_ok = is_zero(dg_dpd + M * (sym.B ** 2 - sym.Y1 ** 2))
-    return [
-        ProofStep(
-            "Theorem 1", "under (4), (12), (16), (18), (23) and (44)-(51): the input is bounded and p(z,t) is "
-            "uniformly bounded", Status.GAP,
-            "|u| <= uM holds trivially by (57); uniform boundedness of p rests on (56)'s unproved constant rho",
-            "Follows: |u(t)| = |uo(ub)| <= uM for every ub by (57), independently of the proof; for each t on the "
-            "existence interval, (61) with rho(t); |p(s,t)| < B as long as H(t) < oo and |p(s,0)| < B (barrier "
-            "(10)). Does not follow: a bound uniform in t (needs sup rho(t) < oo, see (56)); boundedness of ub "
-            "and eps (see 'Theorem 1: ub, eps'). Hypotheses used but not stated: |p(s,0)| < B (else Ha1(0) = "
-            "oo); existence of a solution regular enough that pdot'(s,t) and pddot'(s,t) exist (the control uses "
-            "them through (16) and (20)) on [0, oo); eta(t) >= eta_min > 0 for the Nussbaum lemma (inf_ub eta = "
-            f"{inf_eta}); s <= pi^2 for the printed (42), or the corrected constants; feasibility of "
-            "(44)-(51), which fails for the paper's own gains (see 'reduction'). The Nussbaum argument (55)-(56) "
-            "requires: N a Nussbaum function (checked, (24)); the coefficient of N(x) xdot, eta/omega_x, in a "
-            "compact interval not containing 0 for all t in [0, t_f); x continuous; the conclusion then bounds "
-            "H, x and int eta N xdot on [0, t_f) with constants depending on x(0), and t_f = oo needs a "
-            "separate continuation argument.",
-            "For initial data with |p(s,0)| < B and a classical solution on [0, t_f): if in addition "
-            "inf_t eta(t) > 0 (e.g. |ub| bounded a priori), then H, x are bounded on [0, t_f) and "
-            "|p(z,t)| <= sqrt((2s/(zeta sigma1 T)) (H(0) e^{-sigma t} + rho/sigma)) with a constant rho "
-            "depending on the trajectory; |u| <= uM always."),
-        ProofStep(
-            "Theorem 1: p'' bounded", "proof of Theorem 1: v1, v2, v3, p, pdot, p', p'' are bounded by Lemma 3",
-            Status.ERROR if error_ok else Status.GAP,
-            "H bounds only int pdot^2 and int p'^2: p'' (and pointwise pdot, p') do not follow",
-            f"H >= sigma1 Hb controls L2 norms only. Counterexample family: {cx2}; for p' pointwise: {cx1}. "
-            "v1 (|v1| < B), v2, v3 and p (by (60)) do follow from a bound on H.",
-            "a bound on H gives |v1| < B, bounded v2, v3, int pdot^2, int p'^2 and |p(z,t)|; bounds on "
-            "p'(z,t), pdot(z,t), p''(z,t) need higher-order energy estimates"),
-        ProofStep(
-            "Theorem 1: ub, eps", "epsbar is bounded by (23), (57)-(59), hence ub and eps are bounded",
-            Status.GAP, "epsbar contains mu, i.e. pdot'(s,t) and pddot'(s,t), which H does not bound; eps = "
-            "N(x) epsbar needs x bounded",
-            "mu in (20) contains M (d gamma2/d pdot'(s)) pddot'(s,t) with d gamma2/d pdot'(s) = "
-            f"{sp.sstr(dg_dpd)} (sympy; = -M (B^2 - v1^2): {dg_dpd_ok}) and (d gamma2/d y2)(uo - T p'(s)) with p'(s,t) unbounded by H; (57)-(59) bound "
-            "only the uo and eta terms. eps = N(x) epsbar with N(x) = x^2 cos x is bounded only if x is, which "
-            "is the Nussbaum lemma's conclusion under its unverified hypothesis; ub solves ubdot = eps - kappa ub "
-            "and is bounded iff eps is (for kappa > 0).",
-            "ub, eps bounded if x and epsbar are; epsbar bounded needs bounds on p'(s,t), pdot'(s,t), "
-            "pddot'(s,t) not provided by H"),
-    ]
+def step_59(tanh: dict[str, bool], peak: float) -> ProofStep:
+    """(59): printed d uo/d uo; read literally (= 1) the bound |ub| <= uM/2 fails at ub = uM; with d uo/d ub it holds."""
+    ub_, uM_ = sp.symbols("u_b u_M", positive=True)
+    u = sp.Symbol("u_o", real=True)
+    literal_factor = sp.diff(u, u)                                         # d uo/d uo
+    literal = literal_factor * ub_                                         # printed left side: |(d uo/d uo) ub|
+    at = {ub_: uM_}                                                        # ub = uM
+    literal_fails = bool(sp.simplify((literal - uM_ / 2).subs(at)) > 0)
+    return ProofStep(
+        "(59)", "|(d uo(ub)/d uo) ub| = |4 ub/(e^{ub/uM} + e^{-ub/uM})^2| <= uM/2",
+        Findings(certified=False, refuted=literal_fails, symbol_fix=tanh["(59)"]),
+        "d uo/d uo printed for d uo/d ub; the bound itself holds (sharp constant 0.4477 uM)",
+        f"read literally, d uo/d uo = {literal_factor} (sympy), so the left side is |ub|, and at ub = uM it is "
+        f"uM > uM/2 ({literal_fails}). With d uo/d ub (w = ub/uM): |ub eta| <= uM/2 iff 2|w| <= cosh(w)^2; "
+        f"cosh^2 w - 2w = (sinh^2 w - w^2) + (w - 1)^2 for w >= 0 and sinh w >= w (its derivative cosh w - 1 = "
+        f"2 sinh^2(w/2) >= 0): {tanh['(59)']}. max_w |w| sech^2 w = {peak:.6f} < 1/2.",
+        "|ub d uo/d ub| = |4 ub/(e^{ub/uM} + e^{-ub/uM})^2| <= uM/2 (indeed <= 0.4478 uM)")

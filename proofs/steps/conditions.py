@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import Fact, ProofStep, Status, Term, certify, is_zero
-from ..symbols import ONE, B, C, Id2, Ip2, Pds, Ps, X, condition_quantities, dd, k4, s, v1, v2, v3, y
-from .derivatives import rhs_43
+from ..core import Fact, Findings, ProofStep, Term, certify, is_zero
+from ..decide import nonnegative, sign_changes
+from ..lemmas import SHARP_POINCARE
+from ..symbols import ONE, B, C, Id2, Ip2, Pds, Ps, X, chi3, condition_quantities, dd, k4, s, v1, v2, v3, y
+from .derivatives import family_42, rhs_43
 
 ASSUMPTION1 = Fact("Assumption 1", "|d(t)| <= D", "Assumption 1")
 
@@ -49,20 +51,41 @@ def steps() -> list[ProofStep]:
     general = coefficients_match(C, y)
     q = condition_quantities()
     out = []
+    family = family_42()
+    # (48)-(49) bound beta c |int p pdot| by beta c (a int p'^2 + b int pdot^2): valid for all fields iff
+    # 4ab >= K = 4s^2/pi^2 (rows "checker <mode>: C, y in (48)-(49)"); printed a = chi3 s, b = 1/chi3
+    printed_pair = sp.factor(4 * (chi3 * s) * (1 / chi3) - SHARP_POINCARE)
+    with_corrected_48 = sp.factor(4 * (chi3 * s ** 2) * (1 / chi3) - SHARP_POINCARE)
+    roots = sign_changes(printed_pair, s)
+    out = []
     for name, (term, relation, role) in ROLE.items():
         ok = printed and general
+        findings = Findings(certified=ok)
+        extra = ""
+        if name == "(48)":
+            findings = Findings(certified=ok and nonnegative(printed_pair), refuted=family["refutes"])
+            extra = (f" As a rate, tau2 needs (42) with a = chi3 s, b = 1/chi3, valid for every field iff "
+                     f"4ab - 4s^2/pi^2 = {sp.sstr(printed_pair)} >= 0, i.e. iff s <= "
+                     f"{', '.join(sp.sstr(r) for r in roots)}; counterexample family (that of (42)), violating it "
+                     f"for every larger s: {family['text']}. The constant s is Lemma 2's (misused), so the error is (48)'s: with "
+                     "tau2 = beta T - beta chi3 c s^2 the printed (49) is valid for every s (see (49)).")
+        elif name == "(49)":
+            findings = Findings(certified=ok and nonnegative(with_corrected_48))
+            extra = (f" With (48) corrected to tau2 = beta T - beta chi3 c s^2, the pair is valid for every s: "
+                     f"4ab - 4s^2/pi^2 = {sp.sstr(with_corrected_48)} >= 0 ({nonnegative(with_corrected_48)}).")
         out.append(ProofStep(
-            name, f"{sp.sstr(q[name])} {relation}", Status.VERIFIED if ok else Status.ERROR,
-            f"the negated coefficient of {term} in (43); {role}",
+            name, f"{sp.sstr(q[name])} {relation}: the negated coefficient of {term} in a valid bound on dH/dt",
+            findings, f"the negated coefficient of {term} in (43); {role}"
+            + ("; valid only for s <= pi^2" if name == "(48)" else ""),
             f"sympy: (43) minus its rewriting with (44)-(50) as coefficients simplifies to 0 (printed "
-            f"constants: {printed}; general Poincare constant C and Young factor y: {general}). Sound "
-            "as printed where (42) is, i.e. s <= pi^2; see (42) for the corrected tau2, tau3.",
-            None if ok else "see evidence"))
+            f"constants: {printed}; general Poincare constant C and Young factor y: {general}).{extra}",
+            "tau2 = beta T - beta chi3 c s^2 (corrected) or beta T - beta chi3 c C/2 with C = 4 s^2/pi^2 and "
+            "tau3 = c zeta - beta m - beta c/(2 chi3) (sharpened)" if name == "(48)" else None))
     D = sp.symbols("D", positive=True)
     dabs = sp.symbols("dabs", nonnegative=True)       # |d|
     cert = certify(dabs ** 2, D ** 2, (Term(D + dabs, D - dabs, ASSUMPTION1),))
     out.append(ProofStep(
-        "(51)", "rho0 = max(d^2) = D^2 < +oo", Status.VERIFIED if cert.ok else Status.ERROR,
+        "(51)", "rho0 = max(d^2) = D^2 < +oo", Findings(certified=cert.ok),
         "d^2 <= D^2 by Assumption 1 (a bound; 'max' is sup <= D^2)",
         f"D^2 - d^2 = (D + |d|)(D - |d|) >= 0: {cert.describe()}. Only d^2 <= rho0 is used (in (52)).",
         None if cert.ok else "see evidence"))

@@ -14,7 +14,8 @@ from typing import Any
 
 import sympy as sp
 
-from ..core import SQUARE, Claim, ProofStep, Status, Term, is_zero, square
+from ..core import SQUARE, Claim, Findings, ProofStep, Term, is_zero, square
+from ..decide import sign_changes
 from ..lemmas import eigenfunction, field_integrals, poincare_term, young_integral_term
 from ..symbols import (
     BARRIER,
@@ -243,7 +244,7 @@ def step_37() -> ProofStep:
     mms = manufactured_solution_ok()["(37)"]
     ok = ibp and mms
     return ProofStep("(37)", "dHb/dt = zeta T p'(s) pdot(s) - c zeta int pdot^2",
-                     Status.VERIFIED if ok else Status.ERROR, "integration by parts with (1) and (2)",
+                     Findings(certified=ok), "integration by parts with (1) and (2)",
                      f"sympy: zeta m pdot pddot + zeta T p' pdot' with (1) equals (zeta T pdot p')' - c zeta "
                      f"pdot^2 ({ibp}); at z = 0, pdot(0,t) = 0 by (2). Manufactured exact solution "
                      f"p = e^(lam t) sin z of (1) (m=1, c=5, T=1): d/dt Hb matches ({mms}).",
@@ -257,8 +258,7 @@ def step_41() -> ProofStep:
     point = {z1: 0, v1: sp.Rational(-1, 20), B: sp.Rational(3, 25), Ps: sp.Rational(1, 100), Pds: sp.Rational(1, 20),
              v2: 0, zeta: 1, T: 1, k1: 1, chi1: 1, chi2: 1, c: 1, Id2: 0}
     slack = (rhs_41(z1) - hb_dot_40()).subs(point)
-    status = Status.MISPRINT if intended.ok and not printed.ok and slack < 0 else \
-        (Status.VERIFIED if printed.ok else Status.ERROR)
+    status = Findings(certified=printed.ok, refuted=not printed.ok and slack < 0, symbol_fix=intended.ok)
     return ProofStep(
         "(41)", "dHb/dt <= ... + k1 zeta T z1^2/(2 chi1 (B^2 - z1^2)) + k1 zeta T chi1 (B^2-v1^2) p'(s)^2/2",
         status, "z1 printed for v1; with v1 it holds by Young with 1/2 (chi1, chi2)",
@@ -279,20 +279,47 @@ def step_42() -> ProofStep:
     corrected = claim_42(s ** 2).check()
     cx = counterexample_42()
     cx_alpha = counterexample_42_alpha()
-    ok = ibp and mms and corrected.unconditional and widest.ok and cx["violated"] and cx_alpha["violated"]
+    family = family_42()
+    printed_ok = ibp and mms and as_printed.ok and not as_printed.conditions
+    refuted = (cx_alpha["violated"] and not literal.ok) or (family["refutes"] and not printed_ok)
     return ProofStep(
         "(42)", "dHc/dt <= -(beta T - alpha chi3 c s) int p'^2 + beta T v1 p'(s) + (beta m + beta c/chi3) "
-        "int pdot^2", Status.ERROR if ok else Status.GAP,
+        "int pdot^2", Findings(certified=printed_ok and literal.ok, refuted=refuted),
         "alpha is beta; with beta the bound holds only for s <= pi^2 (its proof only for s <= pi^2/4)",
         f"identity: dHc/dt = beta m int pdot^2 + beta T v1 p'(s) - beta T int p'^2 - beta c int p pdot "
         f"(integration by parts {ibp}, manufactured solution {mms}). alpha read literally: "
         f"{literal.describe()}; counterexample {cx_alpha}. With beta, the printed route (Lemma 1 with "
         f"nu = 1/chi3, then int p^2 <= s int p'^2): {as_printed.describe()}. Widest certificate "
         f"(beta c chi3/4)(4s int p'^2 - int p^2) + (beta c/chi3) int (chi3 p/2 + pdot)^2: "
-        f"{widest.describe()}. Counterexample for s > pi^2: {cx}. With C = s^2: {corrected.describe()}.",
+        f"{widest.describe()}. Counterexample family for every s > pi^2: {family['text']}; at s = 20: {cx}. "
+        f"With C = s^2: {corrected.describe()}.",
         "dHc/dt <= -(beta T - beta chi3 c s^2) int p'^2 + beta T v1 p'(s) + (beta m + beta c/chi3) int pdot^2 "
         "(so tau2 = beta T - beta chi3 c s^2 in (48)); sharpened: -(beta T - beta chi3 c C/2) int p'^2 + "
         "... + (beta m + beta c/(2 chi3)) int pdot^2 with C = 4 s^2/pi^2")
+
+
+@lru_cache(maxsize=1)
+def family_42() -> dict[str, Any]:
+    """p = sin(pi z/(2s)), pdot = -lam p: (42) as printed (alpha = beta) fails for every s > pi^2.
+
+    bound - dHc/dt = beta c (chi3 s int p'^2 + int pdot^2/chi3 + int p pdot), least over lam at
+    lam = chi3/2, where it is beta c chi3 (pi^2 - s)/8: the sign changes at s = pi^2.
+    """
+    zz = sp.symbols("z", positive=True)
+    lam = sp.symbols("lam", positive=True)
+    p = eigenfunction(s, zz)
+    f = field_integrals(p, -lam * p, s, zz)
+    vals = {Ip: f["Ip"], Ip2: f["Ip2"], Id2: f["Id2"], Ipp: f["Ipp"], v1: f["v1"], Ps: f["P"]}
+    slack = sp.expand(sp.simplify((rhs_42() - hc_dot()).subs(vals)))
+    stationary = is_zero(sp.diff(slack, lam).subs(lam, chi3 / 2))
+    least = sp.factor(slack.subs(lam, chi3 / 2))
+    roots = sign_changes(least, s)
+    beyond = bool(least.subs(s, 2 * roots[0]).is_negative) if roots else False
+    text = (f"{{'p': 'sin(pi z/(2s))', 'pdot': '-(chi3/2) p', 'bound - dHc/dt': '{sp.sstr(least)}', 'least over "
+            f"pdot = -lam p at lam = chi3/2': {stationary}, 'sign change at s': {[sp.sstr(r) for r in roots]}, "
+            f"'violated beyond': {beyond}}}")
+    return {"slack": least, "roots": roots, "refutes": bool(stationary and beyond and roots == (sp.pi ** 2,)),
+            "text": text}
 
 
 def step_43() -> ProofStep:
@@ -301,7 +328,7 @@ def step_43() -> ProofStep:
     ok = all(c_.ok for c_ in printed + general)
     return ProofStep(
         "(43)", "dH/dt <= -(k3 - zeta T/2) v2^2/(B^2-v1^2) - ... + (1/omega_x)(eta N - 1) xdot + d^2",
-        Status.VERIFIED if ok else Status.ERROR,
+        Findings(certified=ok),
         "(30)+(41)+(42) plus Young on (beta T - 1) v1 p'(s); the three v1 p'(s) terms are combined soundly",
         "v1 p'(s) terms: -v1 p' (Ha, (30)), -k1 zeta T v1 p' (Hb, bounded in (41) with chi1), +beta T v1 p' "
         "(Hc, (42)); the remaining (beta T - 1) v1 p' <= |beta T - 1| (v1^2/(2 chi4 Q) + chi4 Q p'^2/2). "
@@ -317,7 +344,7 @@ def steps() -> list[ProofStep]:
 
     def ident(step: str, claim: Claim, text: str, reason: str) -> ProofStep:
         cert = claim.check()
-        return ProofStep(step, text, Status.VERIFIED if cert.ok else Status.ERROR, reason,
+        return ProofStep(step, text, Findings(certified=cert.ok), reason,
                          f"sympy: {cert.describe()}.", None if cert.ok else "see evidence")
 
     return [

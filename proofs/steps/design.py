@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..core import SQUARE, Claim, ProofStep, Status, Term, is_zero, square
+from ..core import DEFINITION, SQUARE, Claim, Findings, ProofStep, Term, is_zero, square
 from ..symbols import (
     PD,
     PP,
@@ -202,13 +202,13 @@ def claims() -> dict[str, Claim]:
 
 def _identity_step(step: str, claim: Claim, text: str, reason: str, evidence: str) -> ProofStep:
     cert = claim.check()
-    status = Status.VERIFIED if cert.ok else Status.ERROR
+    status = Findings(certified=cert.ok)
     return ProofStep(step, text, status, reason if cert.ok else "identity fails",
                      f"{evidence} {cert.describe()}.", None if cert.ok else "see evidence")
 
 
 def _definition(step: str, text: str, reason: str, evidence: str) -> ProofStep:
-    return ProofStep(step, text, Status.VERIFIED, reason, evidence)
+    return ProofStep(step, text, DEFINITION, reason, evidence)
 
 
 def step_10() -> ProofStep:
@@ -218,7 +218,7 @@ def step_10() -> ProofStep:
     nonneg = bool(sp.simplify(1 + v1 ** 2 / Qs - 1).is_nonnegative)
     blows_up = sp.limit(sp.log(1 + sp.Integer(1) / Qs), Qs, 0, "+") == sp.oo
     ok = nonneg and blows_up and is_zero(ha1 - ha1_of(v1).subs(B, sp.sqrt(Qs + v1 ** 2)))
-    return ProofStep("(10)", "Ha1 = (1/2) ln(B^2/(B^2 - v1^2))", Status.VERIFIED if ok else Status.GAP,
+    return ProofStep("(10)", "Ha1 = (1/2) ln(B^2/(B^2 - v1^2))", Findings(certified=ok),
                      "a barrier: >= 0 on |v1| < B, -> oo as |v1| -> B",
                      "with B^2 = Q + v1^2, Q > 0: Ha1 = (1/2) ln(1 + v1^2/Q) >= 0, and ln(1 + 1/Q) -> oo "
                      "as Q -> 0+ (sympy). Needs |p(s,0)| < B, which Theorem 1 does not state.",
@@ -231,12 +231,10 @@ def step_28() -> ProofStep:
     intended = claim_28(False).check()
     point = {v1: 0, v2: 0, v3: 1, Ps: 0, dd: 0, g: 0, eta: 1, eps: 2, epsbar: 1, mu: 0, ubs: 0, B: 1, M: 1}
     gap_at_point = (claim_28(True).rhs - claim_28(True).lhs).subs(point)
-    if intended.ok and not printed.ok:
-        status, reason = Status.MISPRINT, "eps printed where epsbar is meant"
-    elif printed.ok:
-        status, reason = Status.VERIFIED, "identity"
-    else:
-        status, reason = Status.ERROR, "neither form is an identity"
+    status = Findings(certified=printed.ok, refuted=not printed.ok and gap_at_point != 0,
+                      symbol_fix=intended.ok)
+    reason = {"verified": "identity", "misprint": "eps printed where epsbar is meant"}.get(
+        status.status().value, "neither form is an identity")
     return ProofStep(
         "(28)", "dHa/dt = ... + M v3 (eta eps - eps) - kappa4 v3^2 + v2 d - g^2 v3^2/2 - g v3 d "
         "(g = d gamma2/d y2)", status, reason,
@@ -258,7 +256,7 @@ def step_24() -> ProofStep:
     ok = closed and sp.limit(up, kk, sp.oo) == sp.oo and sp.limit(down, kk, sp.oo) == -sp.oo
     even = is_zero((integral / n).subs(n, -n) - integral / n)
     ok = ok and even
-    return ProofStep("(24)", "N(x) = x^2 cos(x) is a Nussbaum function", Status.VERIFIED if ok else Status.GAP,
+    return ProofStep("(24)", "N(x) = x^2 cos(x) is a Nussbaum function", Findings(certified=ok),
                      "(1/n) int_0^n N -> +oo along pi/2 + 2k pi, -oo along 3pi/2 + 2k pi",
                      f"sympy: int_0^n y^2 cos y dy = n^2 sin n + 2n cos n - 2 sin n; along n = pi/2 + 2k pi "
                      f"(1/n) int = {sp.sstr(up)} -> +oo, along 3pi/2 + 2k pi {sp.sstr(down)} -> -oo; "
@@ -275,7 +273,7 @@ def step_30() -> ProofStep:
     ok = cert.ok and nussbaum
     return ProofStep(
         "(30)", "dHa/dt <= -k1 v1^2/(B^2-v1^2) - v1 p'(s) - (k2 - 1/2) v2^2 - k3 v2^2/(B^2-v1^2) "
-        "+ (1/omega_x)(eta N - 1) xdot - k4 v3^2 + d^2", Status.VERIFIED if ok else Status.ERROR,
+        "+ (1/omega_x)(eta N - 1) xdot - k4 v3^2 + d^2", Findings(certified=ok),
         "slack = (v2 - d)^2/2 + (g v3 + d)^2/2; uses Young with 1/2, not the printed Lemma 1",
         f"from (29) with (25) (sympy: M v3 epsbar (eta N - 1) = (eta N - 1) xdot/omega_x: {nussbaum}); "
         f"{cert.describe()}. The printed Lemma 1 gives v2 d <= v2^2/nu + nu d^2; matching the "

@@ -14,9 +14,11 @@ from typing import Any
 
 import sympy as sp
 
-from ..core import INTEGRAL_SQUARE, Claim, Fact, ProofStep, Status, Term, certify
+from ..core import DEFINITION, INTEGRAL_SQUARE, Claim, Fact, Findings, ProofStep, Term, certify, is_zero
+from ..decide import sign_changes
 from ..lemmas import NONNEGATIVE_H, eigenfunction, field_integrals, poincare_term, young_integral_term
 from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, m, s, zeta
+from . import nussbaum
 
 _a, _b = sp.symbols("a b", nonnegative=True)
 
@@ -107,7 +109,7 @@ def claims() -> dict[str, Claim]:
 
 def step_31() -> ProofStep:
     return ProofStep("(31)", "H = Ha + Hb + Hc, Hb = (zeta m/2) int pdot^2 + (zeta T/2) int p'^2, "
-                     "Hc = beta m int p pdot", Status.VERIFIED, "definition; Hb >= 0",
+                     "Hc = beta m int p pdot", DEFINITION, "definition; Hb >= 0",
                      "a definition; Hb is a positive combination of integrals of squares.")
 
 
@@ -119,21 +121,16 @@ def step_33() -> ProofStep:
     second_corr = [c.check() for _, c in _second_inequality(s ** 2, corrected_omega)]
     conclusion = [c for sg in (1, -1) for c in conclusion_checks(sg, printed_omega)]
     cx = counterexample_33()
-    printed_ok = all(c.ok for c in printed)
-    conditional = printed_ok and any(c.conditions for c in printed)
-    all_ok = all(c.unconditional for c in corrected + second + second_corr + conclusion)
-    if printed_ok and not conditional:
-        status = Status.VERIFIED
-    elif conditional and cx["violated"] and all_ok:
-        status = Status.ERROR
-    else:
-        status = Status.GAP
+    family = family_33()
+    printed_ok = all(c.ok and not c.conditions for c in printed)
+    status = Findings(certified=printed_ok, refuted=not printed_ok and family["refutes"])
     return ProofStep(
         "(33)", "|Hc| <= (beta m s/2) int p'^2 + (beta m/2) int pdot^2 <= varpi Hb, "
         "varpi = beta m max(s,1)/(zeta min(m,T))", status,
         "first inequality needs int p^2 <= s int p'^2: false for s > pi^2/4 (Lemma 2 gives s^2)",
         f"first inequality: slack = (beta m/2) int (p -+ pdot)^2 + (beta m/2)(s int p'^2 - int p^2): "
-        f"{printed[0].describe()}. Counterexample (s > pi^2/4): {cx}. With C = s^2 (Lemma 2 integrated): "
+        f"{printed[0].describe()}. Counterexample family for every s > pi^2/4: {family['text']}; at s = 3: "
+        f"{cx}. With C = s^2 (Lemma 2 integrated): "
         f"{corrected[0].describe()}. Second inequality (4 cases of max/min): "
         f"{all(c.ok for c in second)}; with s^2 and max(s^2,1): {all(c.ok for c in second_corr)}. "
         f"The conclusion |Hc| <= varpi Hb with the printed varpi nevertheless holds for every s "
@@ -144,21 +141,45 @@ def step_33() -> ProofStep:
 
 
 def step_32() -> ProofStep:
+    """(32): H(t) <= H(0) e^{-sigma t} + rho/sigma with constants; (54) does not give a constant rho."""
+    family = nussbaum.unbounded_family()
     return ProofStep(
         "(32)", "Lemma 3: H > 0 and H(t) <= H(0) e^{-sigma t} + rho/sigma with constants sigma, rho > 0",
-        Status.GAP, "follows from (56) only with a time-varying rho(t), not shown positive or bounded",
+        Findings(certified=False, inference_refuted=family["refutes"]),
+        "follows from (56) only with a time-varying rho(t); a family meeting (54)'s premises has H unbounded",
         "positivity: (36) with Ha >= 0 (needs |v1| < B). The bound is (56), whose rho depends on t "
-        "through int_0^t (eta N(x) - 1) xdot e^{-sigma(t - tau)} dtau; see (56) for a path on which "
-        "rho(t) < 0 and for the hypotheses the Nussbaum lemma of [50] needs.",
+        "through int_0^t (eta N(x) - 1) xdot e^{-sigma(t - tau)} dtau. " + nussbaum.describe(),
         "H(t) <= H(0) e^{-sigma t} + rho(t)/sigma with rho(t) = rho0 + (sigma/omega_x) int_0^t (eta N - 1) "
-        "xdot e^{-sigma(t-tau)} dtau; a constant rho needs sup_t rho(t) < oo, which the Nussbaum lemma "
-        "gives only if eta(t) >= eta_min > 0")
+        "xdot e^{-sigma(t-tau)} dtau; a constant rho needs sup_t rho(t) < oo, which needs a hypothesis that "
+        "excludes the family of (56) (a time-varying eta)")
+
+
+@cache
+def family_33() -> dict[str, Any]:
+    """p = sin(pi z/(2s)), pdot = lam p: the printed first inequality of (33) fails for every s > pi^2/4.
+
+    (beta m s/2) int p'^2 + (beta m/2) int pdot^2 - Hc = beta m (pi^2/16 + lam^2 s/4 - lam s/2), least at
+    lam = 1, where it is beta m (pi^2/16 - s/4): the gap beta m (s/4 - pi^2/16) changes sign at s = pi^2/4.
+    """
+    zz = sp.symbols("z", positive=True)
+    lam = sp.symbols("lam", positive=True)
+    p = eigenfunction(s, zz)
+    f = field_integrals(p, lam * p, s, zz)
+    slack = sp.expand(sp.simplify(beta * m * s / 2 * f["Ip2"] + beta * m / 2 * f["Id2"] - beta * m * f["Ipp"]))
+    stationary = is_zero(sp.diff(slack, lam).subs(lam, 1))
+    gap = sp.factor(-slack.subs(lam, 1))
+    roots = sign_changes(gap, s)
+    beyond = bool(gap.subs(s, 2 * roots[0]) > 0) if roots else False
+    text = (f"{{'p': 'sin(pi z/(2s))', 'pdot': 'p', 'Hc - bound': '{sp.sstr(gap)}', 'least over pdot = lam p at "
+            f"lam = 1': {stationary}, 'sign change at s': {[sp.sstr(r) for r in roots]}, 'violated beyond': {beyond}}}")
+    return {"gap": gap, "roots": roots, "refutes": bool(stationary and beyond and roots == (sp.pi ** 2 / 4,)),
+            "text": text}
 
 
 def step_34() -> ProofStep:
     conclusion = [c for sg in (1, -1) for c in conclusion_checks(sg, printed_omega)]
     ok = all(c.unconditional for c in conclusion)
-    return ProofStep("(34)", "-varpi Hb <= Hc <= varpi Hb", Status.VERIFIED if ok else Status.GAP,
+    return ProofStep("(34)", "-varpi Hb <= Hc <= varpi Hb", Findings(certified=ok),
                      "holds for every s with the printed varpi (not via (33)'s middle term)",
                      "slack = (beta m omega/2) int (p/omega -+ pdot)^2 + (beta m/(2 omega))(s^2 int p'^2 - "
                      "int p^2) + (beta/(2 omega))(omega^2 T - m s^2) int p'^2, omega = m max(s,1)/min(m,T); "
@@ -178,7 +199,7 @@ def step_35() -> ProofStep:
     ok = lower.ok and upper.ok and equivalent is sp.false
     return ProofStep("(35)", "0 < beta < zeta min(m,T)/(m max(s,1)) gives 0 < varpi < 1 and "
                      "phi1 Hb <= Hb + Hc <= phi2 Hb, phi1 = 1 - varpi, phi2 = 1 + varpi",
-                     Status.VERIFIED if ok else Status.GAP, "linear consequence of (34)",
+                     Findings(certified=ok), "linear consequence of (34)",
                      f"lower: {lower.describe()}; upper: {upper.describe()}; varpi = 1 exactly at "
                      "beta = zeta min(m,T)/(m max(s,1)) (sympy).", None if ok else "see evidence")
 
@@ -195,7 +216,7 @@ def step_36() -> ProofStep:
     upper = certify(H, sigma2 * (Ha + Hb), (Term(varpi, Ha, NONNEGATIVE_H), Term(1, varpi * Hb - Hc, fact34)))
     ok = lower.ok and upper.ok and sigma1 == 1 - varpi and sigma2 == 1 + varpi
     return ProofStep("(36)", "0 <= sigma1 (Ha + Hb) <= H <= sigma2 (Ha + Hb), sigma1 = min(phi1,1), "
-                     "sigma2 = max(phi2,1)", Status.VERIFIED if ok else Status.GAP,
+                     "sigma2 = max(phi2,1)", Findings(certified=ok),
                      "needs Ha >= 0 (|v1| < B); sigma1 = 1 - varpi, sigma2 = 1 + varpi",
                      f"sympy: min(1 - varpi, 1) = 1 - varpi, max(1 + varpi, 1) = 1 + varpi for varpi > 0; "
                      f"lower: {lower.describe()}; upper: {upper.describe()}.", None if ok else "see evidence")

@@ -21,7 +21,7 @@ import sympy as sp
 from stabcheck.model import conditions as checker
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Auxiliary, Gains, Plant
 
-from ..core import SQUARE, Fact, ProofStep, Status, Term, certify, is_zero, square
+from ..core import SQUARE, Fact, Findings, ProofStep, Term, certify, is_zero, square
 from ..symbols import C, T, beta, c, chi1, chi2, chi3, chi4, k1, m, y, zeta
 
 w, a, xx, A, Cp, R, bT = sp.symbols("w a x A Cprime R b_T", positive=True)
@@ -106,16 +106,17 @@ def margin(v_R: float, kappa1: float, w_: float) -> float:
     return 2 * kappa1 * w_ - (kappa1 * w_ + max(0.0, 1 - v_R * w_)) ** 2
 
 
-def ratio_R(cs: checker.ConditionSet, plant: Plant) -> Fraction:
-    """R = min(1/omega, c/(m + c^2 y^2 C/T)) of a mode at a plant."""
+def ratio_R(cs: checker.ConditionSet, plant: Plant, lemma3: bool = True) -> Fraction:
+    """R = min(1/omega, c/(m + c^2 y^2 C/T)) of a mode at a plant (without Lemma 3: c/(m + c^2 y^2 C/T))."""
     C_, y_, omega = cs.poincare(plant), cs.young42, cs.varpi_coefficient(plant)
     if plant.c == 0:
         return Fraction(0)
-    return min(1 / omega, plant.c / (plant.m + plant.c ** 2 * y_ ** 2 * C_ / plant.T))
+    r49 = plant.c / (plant.m + plant.c ** 2 * y_ ** 2 * C_ / plant.T)
+    return min(1 / omega, r49) if lemma3 else r49
 
 
-def reduced_feasible(cs: checker.ConditionSet, plant: Plant, gains: Gains, samples: int = 4000
-                     ) -> tuple[bool, float | None]:
+def reduced_feasible(cs: checker.ConditionSet, plant: Plant, gains: Gains, samples: int = 4000,
+                     lemma3: bool = True) -> tuple[bool, float | None]:
     """Whether some w in (0, 2 kappa3] satisfies the reduced inequality (and kappa2 > 1/2); the best w.
 
     Exact in structure: for R w <= 1 the inequality is the quadratic (k1 - R)^2 w^2 - 2 R w + 1 < 0,
@@ -123,7 +124,7 @@ def reduced_feasible(cs: checker.ConditionSet, plant: Plant, gains: Gains, sampl
     """
     if gains.k2 <= Fraction(1, 2):
         return False, None
-    Rv, k1v, wmax = float(ratio_R(cs, plant)), float(gains.k1), float(2 * gains.k3)
+    Rv, k1v, wmax = float(ratio_R(cs, plant, lemma3)), float(gains.k1), float(2 * gains.k3)
     candidates = []
     if Rv > 0:
         lo = 1 / Rv
@@ -144,10 +145,10 @@ def reduced_feasible(cs: checker.ConditionSet, plant: Plant, gains: Gains, sampl
 
 
 def construct_point(cs: checker.ConditionSet, plant: Plant, gains: Gains, w_: Fraction,
-                    shrink: Fraction = Fraction(1, 10 ** 6)) -> Auxiliary:
+                    shrink: Fraction = Fraction(1, 10 ** 6), lemma3: bool = True) -> Auxiliary:
     """An exact point (zeta, beta, chi1..chi4) from a w that satisfies the reduced inequality."""
     C_, y_ = cs.poincare(plant), cs.young42
-    Rv = ratio_R(cs, plant)
+    Rv = ratio_R(cs, plant, lemma3)
     bT_ = min(Fraction(1), Rv * w_ * (1 - shrink))
     a_ = abs(bT_ - 1)
     A_ = gains.k1 ** 2 * w_ / 2
@@ -180,6 +181,43 @@ def paper_verdicts() -> dict[str, Any]:
     return out
 
 
+def decide_at(cs: checker.ConditionSet, plant: Plant, gains: Gains, lemma3: bool) -> dict[str, Any]:
+    """(44)-(51), with or without Lemma 3, at one design: an exactly checked point, or the k1 >= 2R certificate.
+
+    "feasible" only with a rational point that ``conditions.check_point`` (the checker's exact
+    evaluation) accepts on the subset; "infeasible" only with k1 >= 2R (exact) and the symbolic
+    no-root certificate; otherwise undecided (None).
+    """
+    names = [c.name for c in checker.CONDITIONS if lemma3 or c.name != "lemma3"]
+    Rv = ratio_R(cs, plant, lemma3)
+    entry: dict[str, Any] = {"conditions": "(44)-(51)" + (" + Lemma 3" if lemma3 else ""),
+                             "R": str(Rv) if Rv.denominator < 10 ** 6 else float(Rv)}
+    ok, best = reduced_feasible(cs, plant, gains, lemma3=lemma3)
+    if ok and best is not None:
+        point = construct_point(cs, plant, gains, Fraction(best).limit_denominator(10 ** 6), lemma3=lemma3)
+        check = checker.check_point(cs, plant, gains, point, subset=names)
+        if check.ok:
+            entry.update(feasible=True, point={k: str(v) for k, v in point.as_fractions().items()},
+                         evidence="rational point accepted by conditions.check_point (exact)")
+            if not lemma3:
+                full = checker.check_point(cs, plant, gains, point)
+                entry["Lemma 3 at this point"] = full.holds.get("lemma3")
+            return entry
+    if gains.k1 >= 2 * Rv and no_root_certificate():
+        entry.update(feasible=False, evidence=f"k1 = {gains.k1} >= 2R = {2 * Rv}: no w satisfies the reduced "
+                     "inequality (certificate ((R + d) w - 1)^2 + 2 d w >= 0)")
+        return entry
+    entry.update(feasible=None, evidence="neither an exactly checked point nor the k1 >= 2R certificate")
+    return entry
+
+
+def paper_gains_subsets() -> dict[str, dict[str, Any]]:
+    """At the paper's plant and gains, per mode: (44)-(51) alone, and with Lemma 3."""
+    return {name: {"(44)-(51)": decide_at(cs, PAPER_PLANT, PAPER_GAINS, lemma3=False),
+                   "(44)-(51) + Lemma 3": decide_at(cs, PAPER_PLANT, PAPER_GAINS, lemma3=True)}
+            for name, cs in checker.CONDITION_SETS.items()}
+
+
 def no_root_certificate() -> bool:
     """(k1 - R)^2 w^2 - 2 R w + 1 >= 0 for all w when k1 >= 2R; and R w > 1 with w < 2/k1 is empty."""
     d = sp.symbols("d", nonnegative=True)       # k1 = 2R + d
@@ -207,7 +245,7 @@ def steps() -> list[ProofStep]:
     return [ProofStep(
         "reduction", "(44)-(50) + Lemma 3 feasible iff kappa2 > 1/2 and some w in (0, 2 kappa3] has "
         "2 kappa1 w > (kappa1 w + max(0, 1 - R w))^2, R = min(1/omega, c/(m + c^2 y^2 C/T))",
-        Status.VERIFIED if ok else Status.GAP,
+        Findings(certified=ok),
         "each elimination step checked; the paper's gains fail their own conditions (R = 1, kappa1 = 3 >= 2R)",
         f"sympy: {checks}. (R w <= 1: the inequality is (kappa1 - R)^2 w^2 - 2 R w + 1 < 0, with kappa1 = 2R + d "
         f"it equals ((R + d) w - 1)^2 + 2 d w >= 0, so no w; R w > 1 needs 1/R < w < 2/kappa1, empty when "

@@ -1,27 +1,26 @@
-"""The corrected and sharpened condition sets, checked against :mod:`stabcheck.model.conditions`.
+"""The corrected and sharpened condition sets: the steps they change, re-certified.
 
 The checker's modes differ in three coefficients (see ``stabcheck.model.conditions``):
 the Poincare constant C of int p^2 <= C int p'^2 in (33) and (42), the Young
 factor y of (42) and the coefficient omega of varpi = omega beta/zeta.  This
-module derives each from the audited steps and certifies the steps that use
-them; :func:`derived_coefficients` is what the tests compare with the checker.
+module certifies the steps of each mode with its constants; :mod:`.checker`
+certifies the checker's own objects against what these steps need.
 """
 
 from __future__ import annotations
 
-from fractions import Fraction
 from typing import Any
 
 import sympy as sp
 
 from stabcheck.model import conditions as checker
-from stabcheck.model.params import Plant
 
 from .. import symbols as sym
-from ..core import SQUARE, Claim, Fact, ProofStep, Status, Term, is_zero, square
+from ..core import SQUARE, Claim, Fact, Findings, ProofStep, Term, is_zero, square
 from ..lemmas import SHARP_POINCARE, pi_lower_step, poincare_term, wirtinger_step, young_integral_term
-from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, condition_quantities, m, nu, s, zeta
+from ..symbols import Hb_of, Hc_of, Id2, Ip2, T, beta, m, nu, s, zeta
 from . import derivatives, lyapunov
+from .checker import plant_grid
 
 _PI_LO = sp.Rational(checker.PI_LOWER.numerator, checker.PI_LOWER.denominator)
 MAX_FACT = Fact("definition of max", "omega >= each of its arguments", "algebra")
@@ -30,29 +29,6 @@ MAX_FACT = Fact("definition of max", "omega >= each of its arguments", "algebra"
 def sharpened_poincare() -> sp.Expr:
     """C = 4 s^2/PI_LOWER^2 (>= 4 s^2/pi^2 since PI_LOWER < pi)."""
     return 4 * s ** 2 / _PI_LO ** 2
-
-
-#: the coefficients (C, y, omega) the audit derives for each mode, in s, m, T and the Young weight nu
-AUDIT_COEFFICIENTS: dict[str, tuple[sp.Expr, sp.Expr, sp.Expr]] = {
-    "paper": (s, sp.Integer(1), m * sp.Max(s, 1) / sp.Min(m, T)),
-    "corrected": (s ** 2, sp.Integer(1), m * sp.Max(s ** 2, 1) / sp.Min(m, T)),
-    "sharpened": (sharpened_poincare(), sp.Rational(1, 2),
-                  sp.Max(m * nu * sharpened_poincare() / T, 1 / nu)),
-}
-
-
-def derived_coefficients(mode: str, plant: Plant, weight: Fraction | None = None
-                         ) -> tuple[Fraction, Fraction, Fraction]:
-    """(C, y, omega) of a mode at a plant, exact; ``weight`` is the Young weight nu of (33)."""
-    C_, y_, omega = AUDIT_COEFFICIENTS[mode]
-    values = {s: sp.Rational(str(plant.s)), m: sp.Rational(str(plant.m)), T: sp.Rational(str(plant.T))}
-    if weight is not None:
-        values[nu] = sp.Rational(weight.numerator, weight.denominator)
-
-    def frac(e: sp.Expr) -> Fraction:
-        r = sp.Rational(e.subs(values))
-        return Fraction(int(r.p), int(r.q))
-    return frac(C_), frac(y_), frac(omega)
 
 
 def claim_33_weighted(sign: int, C_: sp.Expr) -> tuple[Claim, Claim]:
@@ -102,39 +78,6 @@ def young_family_tightness() -> dict[str, Any]:
             "sharpened y^2 C / (K/4)": float(sp.N(sharpened_value / (K / 4)))}
 
 
-def checker_matches(plants: tuple[Plant, ...]) -> dict[str, bool]:
-    """Each mode of stabcheck.model.conditions has the coefficients this audit derives, at every plant."""
-    out = {}
-    for name, cs in checker.CONDITION_SETS.items():
-        ok = True
-        for plant in plants:
-            weight = checker.sharpened_young_weight(plant) if name == "sharpened" else None
-            ok &= derived_coefficients(name, plant, weight) == (cs.poincare(plant), cs.young42,
-                                                                cs.varpi_coefficient(plant))
-        out[name] = bool(ok)
-    return out
-
-
-def checker_conditions_match() -> dict[str, bool]:
-    """stabcheck's condition expressions (44)-(50), evaluated on sympy symbols, equal the audit's."""
-    B, C, M, c, chi1, chi2, chi3, chi4 = sym.B, sym.C, sym.M, sym.c, sym.chi1, sym.chi2, sym.chi3, sym.chi4
-    k1, k2, k3, k4, kappa, omega_x, uM, y = sym.k1, sym.k2, sym.k3, sym.k4, sym.kappa, sym.omega_x, sym.uM, sym.y
-    D = sp.symbols("D", positive=True)
-    omega = sp.symbols("omega", positive=True)
-    v = checker.Values(s=s, c=c, m=m, T=T, M=M, D=D, kappa=kappa, k1=k1, k2=k2, k3=k3, k4=k4, uM=uM, B=B,
-                       omega_x=omega_x, zeta=zeta, beta=beta, chi1=chi1, chi2=chi2, chi3=chi3, chi4=chi4,
-                       C=C, y=y, omega=omega)
-    ours = condition_quantities(C, y)
-    out = {name: is_zero(sp.nsimplify(checker.BY_NAME[name].raw(v)) - ours[name]) for name in ours}
-    out["varpi"] = is_zero(checker.varpi(v) - omega * beta / zeta)
-    return out
-
-
-SAMPLE_PLANTS = tuple(Plant(s=Fraction(sv), c=Fraction("0.5"), m=Fraction(mv), T=Fraction(Tv), M=Fraction(2),
-                            D=Fraction("0.1"))
-                      for sv in ("0.5", "1", "2.5", "3", "12") for mv, Tv in (("0.1", "5"), ("7", "2")))
-
-
 def steps() -> list[ProofStep]:
     """The rows for the corrected and sharpened sets and their link with the checker."""
     C_sharp = sharpened_poincare()
@@ -147,22 +90,19 @@ def steps() -> list[ProofStep]:
     sharp43 = [cl.check() for _, cl in derivatives.claims_43(C_sharp, sp.Rational(1, 2))]
     tight = optimal_omega_tight()
     family = young_family_tightness()
-    matches = checker_matches(SAMPLE_PLANTS)
-    expressions = checker_conditions_match()
     ok_corr = all(x.unconditional for x in corr33 + corr33b + [corr42] + corr43)
     ok_sharp33 = all(x.unconditional for x in c33) and tight["equals sqrt(mK/T)"]
     ok_sharp42 = c42.unconditional and all(x.ok for x in sharp43) and family["stationary at lam*"] \
         and family["peak = sqrt(K)/(2 y sqrt(C))"]
-    ok_data = all(matches.values()) and all(expressions.values())
     omega_gap = []
-    for plant in SAMPLE_PLANTS:
+    for plant in plant_grid():
         best = (float(plant.m) * float(checker.sharp_poincare(plant)) / float(plant.T)) ** 0.5
         omega_gap.append(float(checker.CONDITION_SETS["sharpened"].varpi_coefficient(plant)) / best - 1)
     return [
         wirtinger_step(),
         pi_lower_step(checker.PI_LOWER),
         ProofStep("corrected set", "C = s^2, y = 1, omega = m max(s^2,1)/min(m,T): (33), (42), (43) hold for every s",
-                  Status.VERIFIED if ok_corr else Status.ERROR,
+                  Findings(certified=ok_corr),
                   "Lemma 2 integrated over [0,s] gives int p^2 <= s^2 int p'^2; each step re-certified",
                   f"(33) with s^2: {corr33[0].describe()}; second inequality with max(s^2,1) in 4 cases: "
                   f"{all(x.ok for x in corr33b)}; (42) with s^2: {corr42.describe()}; (43): "
@@ -170,7 +110,7 @@ def steps() -> list[ProofStep]:
                   "is already valid for every s (see (34)).", None if ok_corr else "see evidence"),
         ProofStep("sharpened (33)", "|Hc| <= (beta m nu C/2) int p'^2 + (beta m/(2 nu)) int pdot^2 <= "
                   "(omega beta/zeta) Hb, C = 4s^2/PI_LOWER^2, omega = max(m nu C/T, 1/nu), any nu > 0",
-                  Status.VERIFIED if ok_sharp33 else Status.ERROR,
+                  Findings(certified=ok_sharp33),
                   "Young with weight nu and Poincare-Wirtinger; nu ~ sqrt(T/(mC)) is optimal",
                   f"{c33[0].describe()}; second link: {c33[1].describe()}. Optimality: for p = sin(pi z/(2s)), "
                   f"pdot = sqrt(T/(mK)) p the ratio beta m |int p pdot| / (beta Hb/zeta) equals sqrt(mK/T) "
@@ -179,7 +119,7 @@ def steps() -> list[ProofStep]:
                   None if ok_sharp33 else "see evidence"),
         ProofStep("sharpened (42)", "dHc/dt <= -(beta T - beta chi3 c C/2) int p'^2 + beta T v1 p'(s) + "
                   "(beta m + beta c/(2 chi3)) int pdot^2, C = 4s^2/PI_LOWER^2",
-                  Status.VERIFIED if ok_sharp42 else Status.ERROR,
+                  Findings(certified=ok_sharp42),
                   "Young with its factor 1/2 (y = 1/2) and the sharp Poincare constant; valid for every s",
                   f"slack = (beta c chi3/2)(C int p'^2 - int p^2) + (beta c/(2 chi3)) int (chi3 p + pdot)^2: "
                   f"{c42.describe()}; (43) with these tau2, tau3: {all(x.ok for x in sharp43)}. Hence "
@@ -188,12 +128,6 @@ def steps() -> list[ProofStep]:
                   f"4 y^2 C >= 4 s^2/pi^2 ({family}); the sharpened set is at that optimum, the printed set "
                   "(y^2 C = s) valid iff s <= pi^2, the corrected one (s^2) loose by pi^2.",
                   None if ok_sharp42 else "see evidence"),
-        ProofStep("condition sets", "stabcheck's modes paper, corrected, sharpened use exactly the audited "
-                  "coefficients and conditions", Status.VERIFIED if ok_data else Status.ERROR,
-                  "coefficients (C, y, omega) and the expressions (44)-(50), varpi compared exactly",
-                  f"per mode, (C, y, omega) equal at {len(SAMPLE_PLANTS)} plants (s from 1/2 to 12, m <> T): "
-                  f"{matches}; condition expressions on sympy symbols: {expressions}.",
-                  None if ok_data else "stabcheck.model.conditions and the audit disagree"),
         paper_set_range(),
         combined_cross_terms(),
     ]
@@ -231,7 +165,7 @@ def combined_cross_terms() -> ProofStep:
     return ProofStep(
         "beyond-family (43)", "one Young inequality for (beta T - 1 - kappa1 zeta T) v1 p'(s) replaces the chi1, "
         "chi4 terms: (46') zeta T/2 - b chi/2 >= 0, (47') kappa1 + zeta T kappa1^2/2 - zeta T kappa1 chi2/2 - "
-        "b/(2 chi) > 0, b = |beta T - 1 - kappa1 zeta T|", Status.VERIFIED if ok else Status.GAP,
+        "b/(2 chi) > 0, b = |beta T - 1 - kappa1 zeta T|", Findings(certified=ok),
         "valid and never weaker than (46)-(47); outside the checker's (C, y, omega) family, so not used there",
         f"Young for b v1 p' (both signs): {young}; 4 alpha alpha' - (k1 w + a)^2 = k1 w a (chi4 - chi1)^2/"
         f"(chi1 chi4) (sympy: {frontier}); with chi = b/(2 alpha) the coefficients are (alpha, b^2/(4 alpha)) "
@@ -251,7 +185,7 @@ def paper_set_range() -> ProofStep:
     ok = all(c.unconditional for c in conclusion) and widest.ok and all(c.ok for c in combined) and cx["violated"]
     return ProofStep(
         "paper set", "the printed conditions (44)-(51) with Lemma 3 imply (43), hence (53), for every s <= pi^2 (the printed (42) fails beyond)",
-        Status.VERIFIED if ok else Status.GAP,
+        Findings(certified=ok),
         "printed varpi is valid for every s; printed tau2 = beta T - beta chi3 c s is valid iff s <= pi^2",
         f"(34) with the printed varpi, every s: {all(c.unconditional for c in conclusion)}; (42) with C = s, y = 1: "
         f"certified where {condition}; (43) from them: {all(c.ok for c in combined)}; for s > pi^2, (42) fails "

@@ -9,9 +9,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
+import sympy as sp
 from scipy.integrate import quad
 
-from proofs.steps import conclusion, derivatives, design, lyapunov
+from proofs.steps import conclusion, derivatives, design, lyapunov, theorem
 
 
 def integral(f, a: float, b: float) -> float:
@@ -68,7 +70,7 @@ def test_theorem_p2_not_bounded_by_energy() -> None:
         energy = integral(lambda z, n=n: math.cos(n * z) ** 2, 0, 1)                 # int p_n'^2
         assert energy <= 0.5 + 1 / (4 * n) + 1e-12
         assert abs(-n * math.sin(n * math.pi / (2 * n))) == n               # |p_n''| at z = pi/(2n)
-    assert conclusion.p2_counterexample()["unbounded curvature"]
+    assert theorem.p2_counterexample()["unbounded curvature"]
 
 
 def test_rho_is_not_a_positive_constant() -> None:
@@ -98,3 +100,129 @@ def test_misprints_read_literally_fail() -> None:
     assert abs(uM) > uM / 2
     w = np.linspace(-10, 10, 200001)
     assert float(np.max(np.abs(w) / np.cosh(w) ** 2)) < 0.5
+
+
+# --- the families behind the thresholds, the gaps and Theorem 1, re-evaluated numerically -----------
+
+def _eigen_integrals(s: float, lam: float) -> tuple[float, float, float, float]:
+    """int p^2, int p'^2, int pdot^2, int p pdot for p = sin(pi z/(2s)), pdot = lam p, by quadrature."""
+    k = math.pi / (2 * s)
+    ip = integral(lambda z: math.sin(k * z) ** 2, 0, s)
+    ip2 = integral(lambda z: (k * math.cos(k * z)) ** 2, 0, s)
+    return ip, ip2, lam * lam * ip, lam * ip
+
+
+def test_33_threshold_is_pi2_over_4() -> None:
+    """(33)'s first inequality along pdot = p: bound - |Hc|/(beta m) = pi^2/16 - s/4 changes sign at pi^2/4."""
+    threshold = math.pi ** 2 / 4
+    for s in (threshold * 0.99, threshold * 1.01, 1.0, 5.0):
+        ip, ip2, id2, ipp = _eigen_integrals(s, 1.0)
+        slack = s / 2 * ip2 + id2 / 2 - ipp
+        assert slack == pytest.approx(math.pi ** 2 / 16 - s / 4, abs=1e-9)
+        assert (slack > 0) == (s < threshold)
+    family = lyapunov.family_33()
+    assert family["refutes"] and family["roots"] == (sp.pi ** 2 / 4,)
+
+
+def _slack_42_along_family(s: float, chi3: float) -> float:
+    """bound (42) - dHc/dt for p = sin(pi z/(2s)), pdot = -(chi3/2) p, with pddot from the PDE (1)."""
+    beta = c = m = T = 1.0
+    k = math.pi / (2 * s)
+
+    def p(z: float) -> float:
+        return math.sin(k * z)
+
+    def pd(z: float) -> float:
+        return -chi3 / 2 * p(z)
+
+    def pdd(z: float) -> float:                       # (1): m pddot = T p'' - c pdot
+        return (T * (-k * k * p(z)) - c * pd(z)) / m
+
+    hc_dot = beta * m * integral(lambda z: pd(z) ** 2 + p(z) * pdd(z), 0, s)
+    ip2 = integral(lambda z: (k * math.cos(k * z)) ** 2, 0, s)
+    id2 = integral(lambda z: pd(z) ** 2, 0, s)
+    bound = -(beta * T - beta * chi3 * c * s) * ip2 + (beta * m + beta * c / chi3) * id2   # v1 p'(s) = 0
+    return bound - hc_dot
+
+
+def test_42_threshold_is_pi2() -> None:
+    """(42) as printed along pdot = -(chi3/2) p: slack = beta c chi3 (pi^2 - s)/8, through the PDE by quadrature."""
+    for chi3 in (0.5, 2.0):
+        for s in (math.pi ** 2 * 0.99, math.pi ** 2 * 1.01, 3.0):
+            assert _slack_42_along_family(s, chi3) == pytest.approx(chi3 * (math.pi ** 2 - s) / 8, abs=1e-8)
+    family = derivatives.family_42()
+    assert family["refutes"] and family["roots"] == (sp.pi ** 2,)
+
+
+def test_lemma2_integrated_threshold() -> None:
+    from proofs.lemmas import lemma2_integrated_family
+    for s in (math.pi ** 2 / 4 * 0.99, math.pi ** 2 / 4 * 1.01):
+        ip, ip2, _, _ = _eigen_integrals(s, 0.0)
+        assert (ip > s * ip2) == (s > math.pi ** 2 / 4)
+    assert lemma2_integrated_family()["sign change at s"] == (sp.pi ** 2 / 4,)
+
+
+def test_nussbaum_family_makes_H_unbounded() -> None:
+    """Integrate dH/dt = -sigma H + (eta N(x) - 1) xdot + rho0 along the loops numerically: H >= 0 and grows."""
+    import numpy as np
+
+    from proofs.steps import nussbaum
+    x0, x1 = 2 * math.pi - 0.5, 2 * math.pi + 0.5
+    eta_lo = 1 / x1 ** 2
+    xs = np.linspace(x0, x1, 10001)
+    N = xs ** 2 * np.cos(xs)
+    assert N.min() > 1 and (eta_lo * N).max() <= 1
+    A = integral(lambda x: x * x * math.cos(x), x0, x1) * (1 - eta_lo)
+    assert A == pytest.approx(nussbaum.loop_gain()["A float"], rel=1e-10)
+    sigma, rho0, H, steps = 1.0, 0.0, 0.0, 400
+    history = {}
+    for k in range(1, 301):
+        for start, end, eta in ((x0, x1, 1.0), (x1, x0, eta_lo)):
+            dt = 1 / (2 * k) / steps
+            xdot = (end - start) / (1 / (2 * k))
+            x = start + (end - start) * (np.arange(steps) + 0.5) / steps
+            X = (eta * x ** 2 * np.cos(x) - 1) * xdot
+            assert X.min() >= 0
+            for value in X:                                   # exact for piecewise-constant X
+                H = H * math.exp(-sigma * dt) + (value + rho0) * (1 - math.exp(-sigma * dt)) / sigma
+        history[k] = H
+    assert min(history.values()) >= 0
+    for n in (100, 300):
+        assert history[n] >= float(nussbaum.lower_bound(n)) * (1 - 1e-3)
+    assert history[300] > 2.5 * history[100]
+
+
+def _layer_slope(z: float, n: float, s: float = 1.0) -> float:
+    """p_n'(z) for p_n = (n/6)(z - s)^3 (1 - (s - z)/h)^4, h = n^(-1/2)."""
+    h = n ** -0.5
+    return (n / 6) * (3 * (z - s) ** 2 * (1 - (s - z) / h) ** 4 + (z - s) ** 3 * 4 * (1 - (s - z) / h) ** 3 / h)
+
+
+def test_epsbar_family_numerically() -> None:
+    """p_n = (n/6)(z - s)^3 (1 - (s - z)/h)^4, h = n^(-1/2): int p'^2 -> 0 while the third derivative at s is n."""
+    s = 1.0
+    for n in (100.0, 10000.0):
+        h = n ** -0.5
+        energy = integral(lambda z, n=n: _layer_slope(z, n) ** 2, s - h, s)
+        assert energy == pytest.approx(1 / (90090 * math.sqrt(n)), rel=1e-6)
+        e = 1e-5 * h                                  # third derivative at s: a one-sided difference of p'
+        third = (_layer_slope(s, n) - 2 * _layer_slope(s - e, n) + _layer_slope(s - 2 * e, n)) / e ** 2
+        assert third == pytest.approx(n, rel=1e-2)
+    family = theorem.epsbar_family()
+    assert family["refutes"] and family["epsbar"] == "-B**2*M*T*n/m"
+
+
+def test_paper_gains_against_the_search_layer() -> None:
+    """Theorem 1's computation (inside proofs) agrees with stabcheck.search.reduction.decide."""
+    from proofs.steps.reduction import paper_gains_subsets
+    from stabcheck.model.conditions import CONDITION_NAMES, CONDITION_SETS
+    from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
+    from stabcheck.search.reduction import decide
+    ours = paper_gains_subsets()
+    without = [n for n in CONDITION_NAMES if n != "lemma3"]
+    for name, cs in CONDITION_SETS.items():
+        assert decide(cs, PAPER_PLANT, PAPER_GAINS, subset=without).feasible is True
+        assert ours[name]["(44)-(51)"]["feasible"] is True
+        joint = decide(cs, PAPER_PLANT, PAPER_GAINS).feasible
+        assert ours[name]["(44)-(51) + Lemma 3"]["feasible"] is joint
+        assert joint is (name == "sharpened")

@@ -1,13 +1,27 @@
-"""Teeth: mutate a step's claim (flip a sign, drop a factor 1/2, swap s for s^2) and its check fails."""
+"""Change a certified claim and ask what the change did: wrong only with a counterexample, weaker only if true.
+
+Changes: flip the sign of a term of the right-hand side, double a halved term, replace s by s^2,
+add a term. :func:`proofs.classify.classify` must say ``wrong`` with an admissible point at which the
+changed claim fails, or ``valid-but-weaker`` / ``valid`` when the changed claim still holds; the tests
+re-check each verdict independently (the point by high-precision evaluation, a weaker claim by
+sampling realisable values with hypothesis).
+"""
 
 from __future__ import annotations
 
+from functools import cache
+from typing import Any
+
 import pytest
 import sympy as sp
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from proofs_helpers import FILTERING, draw_values
 
 from proofs.audit import inequality_claims
+from proofs.classify import Classification, classify
 from proofs.core import Claim
-from proofs.steps import derivatives, design, lyapunov
+from proofs.steps import derivatives, design
 
 S = sp.Symbol("s", positive=True)
 IDENTITIES = {**{k: v for k, v in design.claims().items() if v.kind == "identity"},
@@ -35,48 +49,115 @@ def drop_half(claim: Claim) -> Claim | None:
     return None
 
 
-@pytest.mark.parametrize("name", sorted(ALL))
-def test_sign_flip_breaks_the_check(name: str) -> None:
-    claim = ALL[name]
+def mutations(claim: Claim) -> list[tuple[str, Claim]]:
     n = len(terms_of(claim.rhs))
-    for index in sorted({0, n // 2, n - 1}):
-        assert not flip_sign(claim, index).check().ok, (name, index)
+    out = [(f"flip term {i}", flip_sign(claim, i)) for i in sorted({0, n // 2, n - 1})]
+    half = drop_half(claim)
+    if half is not None:
+        out.append(("double a halved term", half))
+    if S in claim.rhs.free_symbols:
+        out.append(("s -> s^2", claim.replace_rhs(claim.rhs.subs(S, S ** 2))))
+    return out
 
 
+def _slack(claim: Claim) -> sp.Expr:
+    return sp.sympify(claim.rhs - claim.lhs).subs(dict(claim.substitutions))
+
+
+def check_verdict(original: Claim, changed: Claim, verdict: Classification) -> None:
+    """The verdict's own evidence, re-checked here."""
+    assert verdict.kind != "undecided", verdict.detail
+    if verdict.kind == "wrong":
+        assert verdict.point is not None, "wrong without a counterexample"
+        values = dict(verdict.point.values)
+        if changed.kind == "identity":
+            return
+        assert sp.N(_slack(changed).subs(values), 50) < 0
+        assert sp.N(_slack(original).subs(values), 50) >= 0          # the certified claim holds there
+        for term in original.terms:                                    # and so does every fact it uses
+            assert sp.N(sp.sympify(term.quantity).subs(dict(original.substitutions)).subs(values), 50) >= -1e-40
+        names = {x.name: v for x, v in values.items()}
+        if {"I_pp", "I_dp2", "I_pd2", "I_ppd"} <= names.keys():      # necessary for realisable fields
+            assert names["I_ppd"] ** 2 <= names["I_pp"] * names["I_pd2"]
+    else:
+        assert changed.check().ok or verdict.kind == "valid-but-weaker"
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ALL))
-def test_dropping_a_half_breaks_the_check(name: str) -> None:
-    mutated = drop_half(ALL[name])
-    if mutated is None:
-        pytest.skip("no factor 1/2 in this claim")
-    assert not mutated.check().ok
-
-
-@pytest.mark.parametrize("name", sorted(k for k, v in ALL.items() if S in v.rhs.free_symbols))
-def test_s_for_s_squared_breaks_the_check(name: str) -> None:
+def test_each_change_is_classified_with_its_evidence(name: str) -> None:
     claim = ALL[name]
-    assert not claim.replace_rhs(claim.rhs.subs(S, S ** 2)).check().ok
+    for label, changed in mutations(claim):
+        verdict = classify(claim, changed)
+        check_verdict(claim, changed, verdict)
+        if claim.kind == "identity":
+            assert verdict.kind == "wrong", (name, label)
 
 
-def test_named_mutations_fail_numerically_too() -> None:
-    """Beyond the certificate: the mutated bound is actually violated at some point."""
-    from proofs.symbols import B, Id2, Ip2, Ipp, Ps, T, X, beta, c, chi3, dd, g, k1, k2, k3, k4, m, v1, v2, v3
-    # (30) with +d^2 replaced by -d^2: fails at d != 0, everything else 0
-    mutated = design.claim_30().replace_rhs(design.claim_30().rhs - 2 * dd ** 2)
-    point = {dd: 1, v1: 0, Ps: 0, X: 0, v2: 1, v3: 0, g: 0, k1: 1, k2: 1, k3: 1, k4: 1, B: 1}
-    assert float((mutated.rhs - mutated.lhs).subs(point)) < 0
-    # (42) with s -> s^2 in the denominator sense, i.e. the constant s/4 (a dropped factor 4): fails at s = 3
-    from proofs.lemmas import eigenfunction, field_integrals
-    zz = sp.Symbol("z", positive=True)
-    f = field_integrals(eigenfunction(sp.Integer(3), zz), -eigenfunction(sp.Integer(3), zz) / 2, 3, zz)
-    weak = derivatives.rhs_42(C_=S / 4)
-    vals = {beta: 1, c: 1, m: 1, T: 1, chi3: 1, S: 3, Ip2: f["Ip2"], Id2: f["Id2"], Ipp: f["Ipp"],
-            v1: f["v1"], Ps: f["P"]}
-    assert float((weak - derivatives.hc_dot()).subs(vals)) < 0
+def test_a_true_weakening_is_weaker_not_wrong() -> None:
+    """(30) with + d^2 added to its right-hand side is still true."""
+    claim = design.claim_30()
+    changed = claim.replace_rhs(claim.rhs + sp.Symbol("d", real=True) ** 2)
+    verdict = classify(claim, changed)
+    assert verdict.kind == "valid-but-weaker", verdict.detail
+    assert not changed.check().ok              # the fixed certificate alone no longer matches
 
 
-def test_status_flips_when_the_constant_is_fixed() -> None:
-    """(33) with the corrected constant s^2 has no counterexample at s = 3; with s it has."""
-    assert lyapunov.counterexample_33()["violated"]
-    cert = lyapunov.claim_33a(1, S ** 2).check()
-    assert cert.unconditional
-    assert not lyapunov.claim_33a(1, S).check().unconditional
+def test_a_wrong_change_is_wrong_with_a_counterexample() -> None:
+    """(30) with d^2 replaced by -d^2 fails, and the point proves it."""
+    dd = sp.Symbol("d", real=True)
+    claim = design.claim_30()
+    changed = claim.replace_rhs(claim.rhs - 2 * dd ** 2)
+    verdict = classify(claim, changed)
+    assert verdict.kind == "wrong"
+    check_verdict(claim, changed, verdict)
+
+
+def test_42_with_a_sixteenth_of_the_constant_is_wrong() -> None:
+    """(42) with y = 1 holds for every field iff 4 C >= 4 s^2/pi^2: C = s^2/16 fails (C = s^2/4 would not)."""
+    claim = INEQUALITIES["(42) corrected"]
+    changed = claim.replace_rhs(derivatives.rhs_42(C_=S ** 2 / 16))
+    verdict = classify(claim, changed)
+    assert verdict.kind == "wrong", verdict.detail
+    check_verdict(claim, changed, verdict)
+
+
+def test_42_with_a_larger_constant_is_weaker() -> None:
+    claim = INEQUALITIES["(42) corrected"]
+    changed = claim.replace_rhs(derivatives.rhs_42(C_=2 * S ** 2))
+    assert classify(claim, changed).kind == "valid-but-weaker"
+
+
+WEAKER = [(name, label) for name, claim in sorted(INEQUALITIES.items()) for label, changed in mutations(claim)
+          if label.startswith("flip") and sp.expand(_slack(changed) - _slack(claim)).is_nonnegative]
+
+
+@cache
+def weaker_case(name: str, label: str) -> tuple[str, list[sp.Symbol], Any, dict[Any, Any]]:
+    """The verdict, and the changed slack with the original facts' quantities compiled to floats."""
+    claim = INEQUALITIES[name]
+    changed = dict(mutations(claim))[label]
+    slack = _slack(changed)
+    quantities = [sp.sympify(t.quantity).subs(dict(claim.substitutions)) for t in claim.terms]
+    syms = sorted(set(slack.free_symbols).union(*(q.free_symbols for q in quantities)), key=lambda x: x.name)
+    scale = sum(sp.Abs(term) for term in sp.Add.make_args(sp.expand(slack)))
+    compiled = sp.lambdify(syms, [slack, scale, *quantities], modules="math")
+    return classify(claim, changed).kind, syms, compiled, dict(claim.substitutions)
+
+
+@pytest.mark.parametrize("name,label", WEAKER[:6])
+@FILTERING
+@given(data=st.data())
+def test_weaker_changes_hold_on_random_realisable_values(name: str, label: str, data: Any) -> None:
+    """A sign flip that only adds a nonnegative term: the changed claim holds at sampled values."""
+    verdict, syms, compiled, subs = weaker_case(name, label)
+    assert verdict == "valid-but-weaker"
+    values = draw_values(data, set(syms), subs)
+    slack, scale, *quantities = compiled(*[values[x] for x in syms])
+    assume(all(q >= 0 for q in quantities))
+    assert slack >= -1e-9 * (1 + scale)
+
+
+def test_there_are_weakenings_among_the_sign_flips() -> None:
+    """Flipping a negative term of a bound's right-hand side weakens it: those must not be called wrong."""
+    assert len(WEAKER) >= 5
