@@ -282,7 +282,7 @@ def plant_grid() -> tuple[Any, ...]:
 
 def checker_plant(s_: Fraction, m_: Fraction, T_: Fraction) -> Any:
     """A rational plant of the checker (c = 1/2, M = 2, D = 1/10)."""
-    return Plant(s=s_, c=Fraction(1, 2), m=m_, T=T_, M=2, D=Fraction(1, 10))
+    return Plant(s=s_, c=Fraction(1, 2), m=m_, T=T_, M=Fraction(2), D=Fraction(1, 10))
 
 
 def _on_plants(fn: Callable[[Any], Any]) -> tuple[str, Any]:

@@ -50,14 +50,13 @@ def steps() -> list[ProofStep]:
     printed = coefficients_match()
     general = coefficients_match(C, y)
     q = condition_quantities()
-    out = []
     family = family_42()
     # (48)-(49) bound beta c |int p pdot| by beta c (a int p'^2 + b int pdot^2): valid for all fields iff
     # 4ab >= K = 4s^2/pi^2 (rows "checker <mode>: C, y in (48)-(49)"); printed a = chi3 s, b = 1/chi3
     printed_pair = sp.factor(4 * (chi3 * s) * (1 / chi3) - SHARP_POINCARE)
     with_corrected_48 = sp.factor(4 * (chi3 * s ** 2) * (1 / chi3) - SHARP_POINCARE)
     roots = sign_changes(printed_pair, s)
-    out = []
+    out: list[ProofStep] = []
     for name, (term, relation, role) in ROLE.items():
         ok = printed and general
         findings = Findings(certified=ok)

@@ -18,6 +18,7 @@ from typing import Any
 
 import sympy as sp
 
+from stabcheck.model import conditions as checker
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 from .. import symbols as sym
@@ -103,21 +104,37 @@ def barrier_initial_condition() -> dict[str, Any]:
             "refutes": bool(blows_up and not_real)}
 
 
-def _lemma3_omitted(subsets: dict[str, dict[str, Any]]) -> bool:
-    """A mode in which (44)-(51) hold at a checked point but (44)-(51) + Lemma 3 are certified infeasible."""
-    return any(r["(44)-(51)"].get("feasible") is True and r["(44)-(51) + Lemma 3"].get("feasible") is False
-               for r in subsets.values())
+def _lemma3_omitted(subsets: dict[str, dict[str, Any]]) -> list[str]:
+    """The modes in which (44)-(51) hold at a checked point but (44)-(51) + Lemma 3 are certified infeasible."""
+    return [mode for mode, r in subsets.items()
+            if r["(44)-(51)"].get("feasible") is True and r["(44)-(51) + Lemma 3"].get("feasible") is False]
 
 
-def _gains_summary(subsets: dict[str, dict[str, Any]]) -> str:
-    parts = []
+def _varpi_at(mode: str, point: dict[str, str]) -> tuple[float, float]:
+    """The mode's varpi = omega beta/zeta at a point, and the sharp (beta/zeta) sqrt(m K/T) (K = 4 s^2/pi^2)."""
+    ratio = Fraction(point["beta"]) / Fraction(point["zeta"])
+    omega = checker.CONDITION_SETS[mode].varpi_coefficient(PAPER_PLANT)
+    p = PAPER_PLANT
+    sharp = sp.Rational(ratio) * sp.sqrt(sp.Rational(p.m) * 4 * sp.Rational(p.s) ** 2 / (sp.pi ** 2 * sp.Rational(p.T)))
+    return float(omega * ratio), float(sharp)
+
+
+def _gains_summary(subsets: dict[str, dict[str, Any]]) -> tuple[str, list[float]]:
+    """The per-mode text, and the sharp ratios at the points where (44)-(51) hold but Lemma 3 does not."""
+    parts, sharps = [], []
     for mode, r in subsets.items():
         alone, joint = r["(44)-(51)"], r["(44)-(51) + Lemma 3"]
         text = {True: "feasible", False: "infeasible", None: "undecided"}
+        varpi = ""
+        if alone.get("point"):
+            mode_varpi, sharp = _varpi_at(mode, alone["point"])
+            varpi = f"; there varpi = {mode_varpi:.4g}, the sharp ratio sup |Hc|/Hb = {sharp:.4g}"
+            if alone.get("Lemma 3 at this point") is False:
+                sharps.append(sharp)
         parts.append(f"{mode}: (44)-(51) {text[alone.get('feasible')]} ({alone['evidence']}; point "
-                     f"{alone.get('point')}; Lemma 3 there: {alone.get('Lemma 3 at this point')}), with Lemma 3 "
-                     f"{text[joint.get('feasible')]} ({joint['evidence']})")
-    return "; ".join(parts)
+                     f"{alone.get('point')}; Lemma 3 there: {alone.get('Lemma 3 at this point')}{varpi}), with "
+                     f"Lemma 3 {text[joint.get('feasible')]} ({joint['evidence']})")
+    return "; ".join(parts), sharps
 
 
 def theorem_row() -> ProofStep:
@@ -127,7 +144,10 @@ def theorem_row() -> ProofStep:
     family = nussbaum.unbounded_family()
     w = sp.symbols("w", real=True)
     inf_eta = sp.limit(1 / sp.cosh(w) ** 2, w, sp.oo)
-    refuted = omitted or barrier["refutes"] or family["refutes"]
+    refuted = bool(omitted) or barrier["refutes"] or family["refutes"]
+    summary, sharps = _gains_summary(subsets)
+    rescue = (" although the sharp ratio stays below 1 there (the sharpened mode, with a valid smaller varpi, "
+              "finds the design feasible)" if sharps and max(sharps) < 1 else "")
     return ProofStep(
         "Theorem 1", "under (4), (12), (16), (18), (23), bounded initial conditions and (44)-(51): the input is "
         "bounded and p(z,t) is uniformly bounded", Findings(certified=False, inference_refuted=refuted),
@@ -135,7 +155,9 @@ def theorem_row() -> ProofStep:
         "the Nussbaum step does not give",
         f"Lemma 3's condition on beta is used by (35)-(36) and (60)-(61) (sigma1 = 1 - varpi > 0) but is not "
         f"among the theorem's hypotheses, and (44)-(51) do not imply it: at the paper's plant and gains, "
-        f"{_gains_summary(subsets)} (omission shown: {omitted}). |p(s,0)| < B is needed for H(0) < oo: "
+        f"{summary}. So the paper's gains meet (44)-(51) but, in the modes {', '.join(omitted) or '(none)'}, no "
+        "choice of beta, zeta meets them together with Lemma 3; at such a point the printed "
+        f"proof's (35) fails{rescue}. |p(s,0)| < B is needed for H(0) < oo: "
         f"{barrier}; the theorem asks only for bounded initial conditions. The uniform bound needs a constant "
         f"rho in (56), which the step does not give: {nussbaum.describe()} Also: |u(t)| = |uo(ub)| <= uM for "
         "every ub by (57), whatever the proof; the control uses pdot'(s,t) and pddot'(s,t) ((16), (20)), so a "
