@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from .core import RULE, ProofStep, Status
+from .core import DEFINITION, RULE, ProofStep, Status
 
 HEADER = f"""# Errata for the proof of Section III
 
@@ -15,9 +15,9 @@ counterexamples, evaluated again by the test suite):
 
 {RULE}
 
-Rows that are definitions ((12), (14), (16), (18), (20), (22), (23), (25), (26), (31)) claim
-nothing and are listed as verified; what they define is checked where it is used. Steps not listed
-in the summary are `verified`; `python -m proofs` prints all of them.
+Rows that are definitions (DEFINITIONS) claim nothing and are listed as verified; what they define
+is checked where it is used. Steps not listed in the summary are `verified`; `python -m proofs`
+prints all of them.
 """
 
 #: the rows shown in the condition-set section
@@ -33,7 +33,8 @@ def _cell(text: str) -> str:
 def render(steps: Iterable[ProofStep]) -> str:
     """The errata (markdown)."""
     steps = list(steps)
-    lines = [HEADER, "## Summary", "", "| step | status | what is wrong |", "|---|---|---|"]
+    definitions = ", ".join(s.step for s in steps if s.findings is DEFINITION)
+    lines = [HEADER.replace("DEFINITIONS", definitions), "## Summary", "", "| step | status | what is wrong |", "|---|---|---|"]
     flagged = [s for s in steps if s.status is not Status.VERIFIED]
     for s in flagged:
         lines.append(f"| {s.step} | {s.status.value} | {_cell(s.reason)} |")
