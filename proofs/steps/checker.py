@@ -27,6 +27,10 @@ rational point, and for (42) and (34) a field), or "undecided".  A ``min`` or
 (:func:`proofs.decide.symbolic_builtins`); a function that cannot run on
 symbols (the sharpened Young weight rounds a float) is evaluated exactly at a
 fixed family of rational plants, and its row says so.
+
+The module is longer than the others on purpose: every row about the checker's objects and
+the decisions they share (implication, the (42) pair criterion, the varpi criterion with its
+case split, the counterexample fields) stay together, so a reader sees the whole link in one file.
 """
 
 from __future__ import annotations
