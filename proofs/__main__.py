@@ -15,11 +15,14 @@ import json
 import sys
 import textwrap
 from collections.abc import Sequence
-from pathlib import Path
+
+from stabcheck.files import OutputError, atomic_write_text, check_output_file
 
 from . import audit, errata
 
 EXIT_OK, EXIT_CHECKER, EXIT_CRASH = 0, 1, 2
+#: an output path that cannot be written (refused before the audit runs)
+EXIT_USAGE = 2
 #: the conventional exit status of a program ended by SIGINT (128 + 2)
 EXIT_INTERRUPTED = 130
 
@@ -32,6 +35,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--audit-doc", metavar="FILE",
                         help="write the method page with the rule and every row's findings (markdown) to FILE")
     args = parser.parse_args(argv)
+    try:
+        for option, value in (("--errata", args.errata), ("--audit-doc", args.audit_doc)):
+            if value is not None:
+                check_output_file(value, option, ".md")
+    except OutputError as exc:
+        print(f"proofs: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     try:
         return _run(args)
     except KeyboardInterrupt:
@@ -50,9 +60,9 @@ def _run(args: argparse.Namespace) -> int:
     for row in failures:
         print(f"proofs: {row.step}: {row.status.value}: {row.reason}", file=sys.stderr)
     if args.errata:
-        Path(args.errata).write_text(errata.render(steps))
+        atomic_write_text(args.errata, errata.render(steps))
     if args.audit_doc:
-        Path(args.audit_doc).write_text(errata.render_audit_doc(steps))
+        atomic_write_text(args.audit_doc, errata.render_audit_doc(steps))
     if args.json:
         json.dump([s.to_dict() for s in steps], sys.stdout, indent=2)
         sys.stdout.write("\n")

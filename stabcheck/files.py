@@ -22,7 +22,10 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["OutputError", "check_output_file", "check_output_dir", "atomic_write", "atomic_write_text",
+#: the figure formats the commands write (matplotlib infers the format from the suffix)
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+__all__ = ["FIGURE_SUFFIXES", "OutputError", "check_output_file", "check_output_dir", "atomic_write", "atomic_write_text",
            "save_figure", "staged_tree"]
 
 
@@ -43,7 +46,7 @@ def _writable_folder(folder: Path, option: str, shown: str) -> None:
         raise OutputError(f"{option}: {shown!r} cannot be written: no write permission in {str(probe)!r}")
 
 
-def check_output_file(path: str | Path, option: str, suffix: str | None = None) -> Path:
+def check_output_file(path: str | Path, option: str, suffix: str | tuple[str, ...] | None = None) -> Path:
     """Check, before any work, that ``path`` can be written as a file; return it as a Path.
 
     The path must be non-empty and not a folder, and its folder must exist or be creatable
@@ -56,8 +59,10 @@ def check_output_file(path: str | Path, option: str, suffix: str | None = None) 
     target = Path(text)
     if target.is_dir() or text.endswith(("/", os.sep)):
         raise OutputError(f"{option}: {text!r} is a folder; give a file name")
-    if suffix is not None and target.suffix.lower() != suffix:
-        raise OutputError(f"{option}: {text!r} must end in {suffix} (the file written is the file named)")
+    allowed = (suffix,) if isinstance(suffix, str) else suffix
+    if allowed is not None and target.suffix.lower() not in allowed:
+        raise OutputError(f"{option}: {text!r} must end in {' or '.join(allowed)} (the file written is the "
+                          "file named)")
     _writable_folder(target.parent if str(target.parent) else Path("."), option, text)
     if target.exists() and not os.access(target, os.W_OK):
         raise OutputError(f"{option}: {text!r} exists and is not writable")

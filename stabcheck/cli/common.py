@@ -1,7 +1,8 @@
 """What every subcommand shares: exit codes, the user-facing error, the common options, JSON output.
 
-Exit status: 0 feasible / success, 1 infeasible / a check failed, 2 bad input
-or solver failure.
+Exit status: 0 feasible / success, 1 infeasible / a check is violated, 2 bad
+input or an error, 3 undecided (no verdict either way: a validation margin
+inside its error estimate, an SMT timeout or disagreement), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from stabcheck.model.params import ParameterError, parse_assignment
 EXIT_OK = 0
 EXIT_FAIL = 1
 EXIT_ERROR = 2
+#: no verdict either way (validate: a margin inside its error estimate; check --spec: a timeout or
+#: a disagreement of the decision procedures)
+EXIT_UNDECIDED = 3
 #: Ctrl-C (the shell's convention: 128 + SIGINT)
 EXIT_INTERRUPTED = 130
 

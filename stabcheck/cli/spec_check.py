@@ -16,7 +16,7 @@ The methods, combined here (the one layer that may use all of them):
 A verdict needs every method that ran to agree: feasible with an exact point
 (re-checked on the spec's own conditions), infeasible with the elimination (for
 this paper's family) and both SMT solvers (with ``--solver smt|both``); any
-disagreement, timeout or unknown is "undecided" (exit status 2, no verdict).
+disagreement, timeout or unknown is "undecided" (exit status 3, no verdict).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, EXIT_UNDECIDED, CommandError, overrides_from, print_json
 from stabcheck.model.conditions import CONDITION_SETS, MODES, ConditionSet
 from stabcheck.model.params import Design, Plant, rational_entry
 from stabcheck.model.spec import Spec, SpecConditionSet, SpecInstance, SpecPointCheck, builtin_spec, load_spec
@@ -233,7 +233,7 @@ def run(args: argparse.Namespace, render_builtin: Callable[[CheckResult], str]) 
         print_json(result.to_dict())
     else:
         print(render(result, render_builtin))
-    return {"feasible": EXIT_OK, "infeasible": EXIT_FAIL}.get(result.verdict, EXIT_ERROR)
+    return {"feasible": EXIT_OK, "infeasible": EXIT_FAIL}.get(result.verdict, EXIT_UNDECIDED)
 
 
 def _write_smtlib(folder: Path, instance: SpecInstance) -> None:

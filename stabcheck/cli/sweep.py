@@ -9,6 +9,7 @@ from stabcheck.cli.common import EXIT_OK, overrides_from, print_json
 from stabcheck.cli.progress import Progress
 from stabcheck.model.conditions import condition_set
 from stabcheck.model.params import ParameterError, resolve_design
+from stabcheck.files import FIGURE_SUFFIXES, check_output_file
 from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
 from stabcheck.search.sweep import SWEEPABLE, parse_range, sweep_1d, sweep_2d
 
@@ -39,7 +40,7 @@ def register(sub: Any, common_parser: Any) -> None:
                         help="parameter to sweep (give twice for a 2-D map)")
     parser.add_argument("--range", dest="ranges", action="append", required=True,
                         metavar="START:STOP:COUNT", help="values of the matching --param (inclusive)")
-    parser.add_argument("--plot", metavar="FILE.png", help="draw the sweep to this file")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the sweep to this file (.png, .pdf or .svg)")
     parser.add_argument("--no-margins", dest="margins", action="store_false",
                         help="verdicts only: do not run the convex program for each sample's max-min slack")
 
@@ -54,11 +55,13 @@ def run(args: argparse.Namespace) -> int:
     if aux:
         raise ParameterError("sweep searches the auxiliary parameters; do not --set zeta, beta or chi")
     ranges = [parse_range(r) for r in args.ranges]
+    if args.plot is not None:
+        check_output_file(args.plot, "--plot", FIGURE_SUFFIXES)
     cset = condition_set(args.mode)
     progress = Progress("sweep", enabled=not args.quiet)
     if len(args.param) == 1:
         result = sweep_1d(design.plant, design.gains, args.param[0], ranges[0], cset, progress, args.margins)
-        if args.plot:
+        if args.plot is not None:
             plot_sweep_1d(result, args.plot)
         if args.json:
             print_json(result.to_dict())
@@ -78,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         result2 = sweep_2d(design.plant, design.gains, (args.param[0], args.param[1]),
                            (ranges[0], ranges[1]), cset, progress, args.margins)
-        if args.plot:
+        if args.plot is not None:
             plot_sweep_2d(result2, args.plot)
         if args.json:
             print_json(result2.to_dict())

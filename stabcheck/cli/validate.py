@@ -10,8 +10,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from stabcheck.cli.common import CommandError, EXIT_FAIL, EXIT_OK, EXIT_UNDECIDED, overrides_from, print_json
 from stabcheck.cli.progress import Progress
+from stabcheck.files import check_output_dir
 from stabcheck.model.params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction
 from stabcheck.report.validation_figures import plot_validation
 from stabcheck.validation.cases import Case, paper_case
@@ -23,9 +24,6 @@ from stabcheck.validation.runner import validate_case
 from stabcheck.validation.simulation import REFUSALS, RunSettings
 from stabcheck.validation.summary import ExamplesSummary, summarise_examples
 from stabcheck.validation.verdicts import HOLDS, VIOLATED
-
-#: exit status when no check is violated but some applicable check is undecided
-EXIT_UNDECIDED = 3
 
 EXAMPLES = """\
 examples:
@@ -209,6 +207,8 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--margin must lie in (0, 1)")
     if not (math.isfinite(args.p0_scale) and args.p0_scale >= 0):
         raise CommandError("--p0-scale must be a finite number >= 0")
+    if args.plot is not None:
+        check_output_dir(args.plot, "--plot")
     design, aux_values = resolve_design(args.gains, overrides_from(args))
     if args.omega_x is not None:
         design = Design(design.plant, design.gains.replace(omega_x=args.omega_x), design.source)
@@ -234,7 +234,7 @@ def run(args: argparse.Namespace) -> int:
         result = _single(args, design, choice, settings, prefix)
     except REFUSALS as exc:
         raise CommandError(str(exc)) from None
-    if args.plot:
+    if args.plot is not None:
         plot_validation(result, args.plot)
     if args.json:
         print_json(result.to_dict())

@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from stabcheck.files import save_figure
+
 __all__ = ["plot_validation", "FIGURES"]
 
 #: file names written by :func:`plot_validation`
@@ -93,7 +95,6 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
 
 
 def _save(fig: Any, path: Path, plt: Any) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    written = save_figure(fig, path, dpi=110)
     plt.close(fig)
-    return path
+    return written

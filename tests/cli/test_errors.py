@@ -199,3 +199,33 @@ def test_json_output_has_no_nan(capsys: pytest.CaptureFixture[str]) -> None:
         raise AssertionError(f"JSON constant {name}")
 
     json.loads(out, parse_constant=no_constants)
+
+
+@pytest.mark.parametrize("argv", [
+    ["sweep", "--param", "k1", "--range", "1:2:3", "--plot", "afile"],
+    ["sweep", "--param", "k1", "--range", "1:2:3", "--plot", ""],
+    ["sweep", "--param", "k1", "--range", "1:2:3", "--plot", "{file}/x.png"],
+    ["validate", "--plot", "{file}"],
+])
+def test_output_paths_are_checked_before_the_work(capsys: pytest.CaptureFixture[str], tmp_path: Path,
+                                                  argv: list[str]) -> None:
+    a_file = tmp_path / "afile"
+    a_file.write_text("x")
+    argv = [a.replace("{file}", str(a_file)) for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "" and "--plot" in one_line_error(err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_proofs_refuses_an_unwritable_errata_path_before_the_audit(capsys: pytest.CaptureFixture[str],
+                                                                   tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    import proofs.__main__ as entry
+
+    def never(*args: object) -> None:
+        raise AssertionError("the audit ran although its output path is unwritable")
+
+    monkeypatch.setattr(entry.audit, "run_audit", never)
+    for bad in (str(tmp_path), str(tmp_path / "errata.txt")):
+        assert entry.main(["--errata", bad]) == 2
+        assert "--errata" in capsys.readouterr().err
