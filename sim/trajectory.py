@@ -11,6 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from stabcheck.files import atomic_write
+
 from .grid import Grid
 from .scheme import SIGNALS
 
@@ -127,8 +129,8 @@ class Trajectory:
                 "signals": list(self.signals)}
         arrays: dict[str, Any] = dict(self._arrays())
         arrays["metadata"] = np.array(json.dumps(meta))
-        np.savez_compressed(path, **arrays)
-        return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+        target = path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
+        return atomic_write(target, lambda tmp: np.savez_compressed(tmp, **arrays))
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Trajectory:

@@ -9,13 +9,16 @@ and whether the result has converged.  Exit status 0 when converged, 1 when not,
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable
 from typing import Any
 
 import sim
 from sim.converge import convergence_study
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, print_json
-from stabcheck.cli.simulate import ProgressBar, add_run_options, design_from, run_kwargs
+from stabcheck.cli.limits import check_budget, check_run_options, estimate
+from stabcheck.cli.progress import Progress
+from stabcheck.cli.simulate import add_run_options, design_from, run_kwargs
 
 HELP = "convergence study of the closed loop (or the free string) under dt and dz refinement"
 
@@ -41,16 +44,23 @@ def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) ->
 def run(args: argparse.Namespace) -> int:
 
     plant, gains = design_from(args)
+    check_run_options(args)
+    _check_study(args)
+    ladder = tuple((2.0 ** -i, 1.0) for i in range(args.levels)) + tuple((1.0, 2.0 ** -i)
+                                                                         for i in range(1, args.levels))
+    runs = ladder * (1 + args.perturb)
+    check_budget(args, estimate(t_end=args.t_end, dt=args.dt, dz=args.dz, s=float(plant.s),
+                                sample_interval=args.sample_interval, runs=runs))
     kwargs = run_kwargs(args)
     t_end = kwargs.pop("t_end")
     dt = kwargs.pop("dt")
     dz = kwargs.pop("dz")
-    bar = ProgressBar("converge", enabled=not args.quiet)
+    bar = Progress("converge", enabled=not args.quiet)
     try:
         report = convergence_study(plant, gains, dt=dt, dz=dz, levels=args.levels, t_end=t_end,
                                    sample_interval=args.sample_interval, rtol=args.rtol, free=args.free,
                                    perturbations=args.perturb, perturbation_size=args.perturb_size,
-                                   progress=bar, **kwargs)
+                                   progress=bar.fraction, **kwargs)
     except (sim.SimulationError, sim.StabilityError, sim.GridError) as exc:
         raise CommandError(str(exc)) from None
     finally:
@@ -60,6 +70,28 @@ def run(args: argparse.Namespace) -> int:
     else:
         print_report(report)
     return EXIT_OK if report.converged else EXIT_FAIL
+
+
+#: a convergence study compares at least this many sample intervals
+MIN_SAMPLES = 4
+
+
+def _check_study(args: argparse.Namespace) -> None:
+    """The study's own options: rtol in (0, 1), a positive perturbation size, enough samples."""
+    if not (math.isfinite(args.rtol) and 0 < args.rtol < 1):
+        raise CommandError(f"--rtol = {args.rtol!r} must lie in (0, 1)")
+    if not (math.isfinite(args.perturb_size) and 0 < args.perturb_size <= 1e-2):
+        raise CommandError(f"--perturb-size = {args.perturb_size!r} must lie in (0, 0.01]")
+    interval = args.sample_interval
+    if not (math.isfinite(interval) and interval > 0):
+        raise CommandError(f"--sample-interval = {interval!r} must be a positive number of seconds")
+    if args.t_end < MIN_SAMPLES * interval:
+        raise CommandError(f"--t-end = {args.t_end:g} s holds fewer than {MIN_SAMPLES} sample intervals of "
+                           f"--sample-interval {interval:g} s: too short to call anything converged; "
+                           "lengthen --t-end or shorten --sample-interval")
+    ratio = interval / args.dt
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise CommandError(f"--sample-interval = {interval:g} must be a multiple of --dt = {args.dt:g}")
 
 
 def _fmt(value: float | None) -> str:

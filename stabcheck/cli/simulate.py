@@ -8,8 +8,6 @@ time, chatters or the controller states run away), 2 for bad input.
 from __future__ import annotations
 
 import argparse
-import sys
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -17,33 +15,12 @@ import sim
 from sim.monitors import compute_monitors
 from sim.plots import paper_figures
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from stabcheck.cli.limits import add_budget_options, check_budget, check_run_options, estimate
+from stabcheck.cli.progress import Progress
+from stabcheck.files import check_output_dir, check_output_file
 from stabcheck.model.params import resolve_design
 
 HELP = "simulate the closed loop (or the free string, --free) by finite differences"
-
-
-class ProgressBar:
-    """A one-line progress bar on stderr, shown only on a terminal and only after one second."""
-
-    def __init__(self, label: str, enabled: bool) -> None:
-        self.label = label
-        self.enabled = enabled and sys.stderr.isatty()
-        self.start = time.monotonic()
-        self.shown = False
-
-    def __call__(self, fraction: float) -> None:
-        if not self.enabled or time.monotonic() - self.start < 1.0:
-            return
-        width = 30
-        filled = int(round(width * min(1.0, fraction)))
-        sys.stderr.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {100 * fraction:5.1f}%")
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
 
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
@@ -64,6 +41,7 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     sim_group.add_argument("--no-disturbance", action="store_true", help="d(t) = 0 instead of 0.1 sin(2t)")
     sim_group.add_argument("--p0-slope", type=float, default=None, metavar="A",
                            help="initial deflection p(z,0) = A z (default 0.1, the paper's)")
+    add_budget_options(parser)
 
 
 def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
@@ -106,10 +84,20 @@ def run_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
 
     plant, gains = design_from(args)
+    check_run_options(args)
+    s = float(plant.s)
+    runs = ((1.0, 1.0),) if args.free or not args.plots else ((1.0, 1.0), (1.0, 1.0))
+    check_budget(args, estimate(t_end=args.t_end, dt=args.dt, dz=args.dz, s=s, store_every=args.store_every,
+                                runs=runs))
+    if args.save is not None:
+        check_output_file(args.save, "--save", ".npz")
+    if args.plots is not None:
+        check_output_dir(args.plots, "--plots")
     kwargs = run_kwargs(args)
-    bar = ProgressBar("simulate", enabled=not args.quiet)
+    bar = Progress("simulate", enabled=not args.quiet)
     try:
-        traj = sim.simulate(plant, gains, free=args.free, store_every=args.store_every, progress=bar, **kwargs)
+        traj = sim.simulate(plant, gains, free=args.free, store_every=args.store_every, progress=bar.fraction,
+                            **kwargs)
     except (sim.SimulationError, sim.StabilityError, sim.GridError) as exc:
         raise CommandError(str(exc)) from None
     finally:
@@ -133,20 +121,25 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK if monitors.verdict_code == "ok" else EXIT_FAIL
 
 
+def _g(value: Any, spec: str = ".6g") -> str:
+    """A number for the table; "n/a" where the monitors have none (a non-finite value)."""
+    return "n/a" if value is None else format(value, spec)
+
+
 def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, Any]) -> None:
     mode = "free string (u = 0)" if params["free"] else "closed loop"
     print(f"{mode}: t_end = {params['t_end']:g} s, dt = {params['dt']:g}, dz = {params['dz']:g}, "
           f"omega_x = {params['omega_x']:g}, x0 = {params['x0']:g}, ub0 = {params['ub0']:g}, "
           f"p_tt'(s,t) from {params['pddot_estimate']}")
     rows = [
-        ("max |p(s,t)|", f"{mon['max_abs_boundary_deflection']:.6g}  (B = {mon['B']:g})"),
+        ("max |p(s,t)|", f"{_g(mon['max_abs_boundary_deflection'])}  (B = {mon['B']:g})"),
         ("first breach of B", "none" if mon["first_breach_time"] is None else f"t = {mon['first_breach_time']:.6g} s"),
-        ("max |u|", f"{mon['max_abs_u']:.6g}  (uM = {mon['uM']:g})"),
-        ("max |ub|", f"{mon['max_abs_ub']:.6g}"),
-        ("x range", f"[{mon['x_min']:.6g}, {mon['x_max']:.6g}]"),
-        ("N(x) range", f"[{mon['N_min']:.6g}, {mon['N_max']:.6g}]"),
-        ("sign changes of u", f"{mon['u_sign_changes']} ({mon['sign_changes_per_second']:.3g} per s)"),
-        ("time saturated", f"{100 * mon['saturated_fraction']:.2f}%"),
+        ("max |u|", f"{_g(mon['max_abs_u'])}  (uM = {mon['uM']:g})"),
+        ("max |ub|", f"{_g(mon['max_abs_ub'])}"),
+        ("x range", f"[{_g(mon['x_min'])}, {_g(mon['x_max'])}]"),
+        ("N(x) range", f"[{_g(mon['N_min'])}, {_g(mon['N_max'])}]"),
+        ("sign changes of u", f"{mon['u_sign_changes']} ({_g(mon['sign_changes_per_second'], '.3g')} per s)"),
+        ("time saturated", f"{_g(None if mon['saturated_fraction'] is None else 100 * mon['saturated_fraction'], '.2f')}%"),
         ("finite", str(mon["finite"])),
         ("t_end reached", f"{mon['t_end_reached']} (stopped at t = {mon['stop_time']:.6g} s: {mon['stop_reason']})"),
     ]
