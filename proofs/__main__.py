@@ -28,8 +28,16 @@ EXIT_INTERRUPTED = 130
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m proofs",
-                                     description="Machine-checked audit of the proof of Section III.")
+    parser = argparse.ArgumentParser(
+        prog="python -m proofs", description="Machine-checked audit of the proof of Section III.",
+        epilog="examples:\n"
+               "  python -m proofs                           every step's status, one line each\n"
+               "  python -m proofs --json                    the steps with their findings, as JSON\n"
+               "  python -m proofs --errata docs/errata.md --audit-doc docs/proof-audit.md\n"
+               "                                             regenerate the errata and the audit's method page\n"
+               "exit status: 0 every step as expected, 1 a step the checker relies on fails, 2 error, "
+               "130 interrupted",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true", help="print the steps as a JSON list")
     parser.add_argument("--errata", metavar="FILE", help="write the errata (markdown) to FILE")
     parser.add_argument("--audit-doc", metavar="FILE",

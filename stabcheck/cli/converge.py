@@ -22,9 +22,17 @@ from stabcheck.cli.simulate import add_run_options, design_from, run_kwargs
 
 HELP = "convergence study of the closed loop (or the free string) under dt and dz refinement"
 
+EXAMPLES = """\
+examples:
+  python -m stabcheck converge --free --t-end 2                  the free string: order 2 in dt and dz
+  python -m stabcheck converge --omega-x 1e-6 --p0-slope 0.001   a tame closed loop
+  python -m stabcheck converge --t-end 2 --perturb 20 --json     a chaotic loop: statistics of 20 perturbed runs
+"""
+
 
 def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("converge", parents=[common(with_mode=False)], help=HELP, description=HELP)
+    parser = subparsers.add_parser("converge", parents=[common(with_mode=False)], help=HELP, description=HELP,
+                                   epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--free", action="store_true", help="u = 0: the string without control")
     add_run_options(parser)
     study = parser.add_argument_group("study")

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import json
 import shlex
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import EXIT_OK
+from stabcheck.cli.common import EXIT_OK, print_json
 from stabcheck.files import check_output_dir
 from stabcheck.report.render import ReportSettings, write_report
 
@@ -17,6 +18,7 @@ EXAMPLES = """\
 examples:
   python -m stabcheck report --out docs/            the full report (docs/feasibility-report.md)
   python -m stabcheck report --out quick-report --quick   every section, short horizons, few samples
+  python -m stabcheck report --out quick-report --quick --json   ... and print every number it shows as JSON
 """
 
 
@@ -30,6 +32,8 @@ def register(sub: Any, common_parser: Any) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="short horizons and few samples; every section is still produced")
     parser.add_argument("--quiet", action="store_true", help="no progress display")
+    parser.add_argument("--json", action="store_true",
+                        help="also print the report's numbers (figures/report-numbers.json) on stdout")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -43,4 +47,6 @@ def run(args: argparse.Namespace) -> int:
 
     path = write_report(ReportSettings(Path(args.out), quick=args.quick, command=command), progress)
     progress(f"wrote {path}")
+    if args.json:
+        print_json(json.loads((path.parent / "figures" / "report-numbers.json").read_text(encoding="utf-8")))
     return EXIT_OK

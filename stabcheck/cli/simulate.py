@@ -22,6 +22,14 @@ from stabcheck.model.params import resolve_design
 
 HELP = "simulate the closed loop (or the free string, --free) by finite differences"
 
+EXAMPLES = """\
+examples:
+  python -m stabcheck simulate --gains paper                    the paper's loop over 20 s, its monitors
+  python -m stabcheck simulate --free --t-end 5 --json          the string without control, as JSON
+  python -m stabcheck simulate --omega-x 1e-6 --save run.npz    a slow Nussbaum gain; keep the trajectory
+  python -m stabcheck simulate --plots figures/                 the paper's Figures 2-7 as PNG files
+"""
+
 
 def add_run_options(parser: argparse.ArgumentParser) -> None:
     """Options shared by ``simulate`` and ``converge``."""
@@ -45,7 +53,8 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
 
 
 def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("simulate", parents=[common(with_mode=False)], help=HELP, description=HELP)
+    parser = subparsers.add_parser("simulate", parents=[common(with_mode=False)], help=HELP, description=HELP,
+                                   epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--free", action="store_true", help="u = 0: the string without control")
     add_run_options(parser)
     parser.add_argument("--store-every", type=int, default=10, metavar="K",

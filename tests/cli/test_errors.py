@@ -229,3 +229,14 @@ def test_proofs_refuses_an_unwritable_errata_path_before_the_audit(capsys: pytes
     for bad in (str(tmp_path), str(tmp_path / "errata.txt")):
         assert entry.main(["--errata", bad]) == 2
         assert "--errata" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["check", "sweep", "simulate", "converge", "validate", "report"])
+def test_every_command_has_worked_examples_and_json(capsys: pytest.CaptureFixture[str], command: str) -> None:
+    """The README's promise: every command has --help with worked examples and --json."""
+    capsys.readouterr()
+    code = main([command, "--help"])
+    text = capsys.readouterr().out
+    assert code == 0
+    assert "examples:" in text and "python -m stabcheck " in text.split("examples:")[1]
+    assert "--json" in text
