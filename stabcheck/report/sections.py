@@ -6,6 +6,7 @@ checker's own sections.
 
 from __future__ import annotations
 
+from fractions import Fraction
 from typing import Any
 
 import proofs
@@ -13,9 +14,24 @@ import sim
 from sim.converge import convergence_study
 from sim.monitors import compute_monitors
 from sim.plots import paper_figures
+from stabcheck.model.params import Design
 from stabcheck.report.base import Context, Section, _fmt, _table
+from stabcheck.report.validation_figures import plot_validation
+from stabcheck.validation.cases import paper_case
+from stabcheck.validation.draw import draw_cases
+from stabcheck.validation.falsify import falsify
+from stabcheck.validation.point import choose_point
+from stabcheck.validation.runner import validate_case
+from stabcheck.validation.simulation import RunSettings
+from stabcheck.validation.summary import summarise_examples
 
-SIM_DEFAULTS = "Δz = 0.05, Δt = 1e-4, x(0) = 0, ub(0) = 0, ωx = 1, p(z,0) = 0.1 z, ṗ(z,0) = 0, d = 0.1 sin 2t"
+def _run_settings(traj: sim.Trajectory) -> str:
+    """The settings of a simulated run as the report prints them (read from the run itself)."""
+    p = traj.parameters
+    ic = p["initial_condition"]
+    return (f"Δz = {p['dz']:g}, Δt = {p['dt']:g}, x(0) = {p['x0']:g}, ub(0) = {p['ub0']:g}, "
+            f"ωx = {p['omega_x']:g}, p(z,0) = {ic['p0']}, ṗ(z,0) = {ic['pdot0']}, "
+            f"d = {p['disturbance']['description']}")
 
 
 def _monitor_row(label: str, m: dict[str, Any]) -> list[Any]:
@@ -75,10 +91,10 @@ def section_simulation(ctx: Context) -> Section:
         "simulation shows at every resolution tried (see the convergence section: single runs do not converge, "
         "while their statistics are the same at every resolution). Whether the continuous-time loop, whose input would switch at that rate and "
         "average out, crosses B is not decided by any simulation at a resolvable time step; in neither case "
-        "does the control act as the paper's figures show. With ωx of order 1e-12 the loop behaves as in the "
-        "paper (see the sensitivity table).")
+        "does the control act as the paper's figures show. The sensitivity table below shows which ωx keep "
+        "the tip below B.")
     first["switching_frequency"] = frequency
-    body = (f"The closed loop as printed, with the paper's gains over {s.t_end:g} s ({SIM_DEFAULTS}; "
+    body = (f"The closed loop as printed, with the paper's gains over {s.t_end:g} s ({_run_settings(controlled)}; "
             "[the simulator](simulator.md) states the scheme, its order and how p̈′(s,t) is obtained).\n\n"
             + _table(MONITOR_HEADER, rows)
             + f"\n\nVerdict, free: {m_free['verdict']}\n\nVerdict, controlled: {m_ctrl['verdict']}\n\n"
@@ -102,6 +118,7 @@ def section_sensitivity(ctx: Context) -> Section:
     if s.quick:
         cases = cases[::3]
     rows, numbers = [], {}
+    defaults = _run_settings(ctx.results["sim:controlled"])
     for label, kwargs in cases:
         ctx.progress(f"sensitivity: {label}")
         m = compute_monitors(sim.simulate(plant, gains, t_end=s.t_end, **kwargs)).to_dict()
@@ -109,7 +126,7 @@ def section_sensitivity(ctx: Context) -> Section:
         rows.append(_monitor_row(label, m))
     breached = sum(m["first_breach_time"] is not None for m in numbers.values())
     body = ("The paper does not state ωx, x(0) or ub(0), nor how the controller obtains p̈′(s,t). Each row "
-            f"changes one of them from the defaults ({SIM_DEFAULTS}):\n\n" + _table(MONITOR_HEADER, rows)
+            f"changes one of them from the defaults ({defaults}):\n\n" + _table(MONITOR_HEADER, rows)
             + f"\n\n{breached} of {len(numbers)} variants reach the constraint |p(s,t)| = B within "
             f"{s.t_end:g} s.")
     return Section("Sensitivity to what the paper leaves unstated", body, numbers)
@@ -138,45 +155,44 @@ def section_convergence(ctx: Context) -> Section:
     return Section("Convergence under refinement", body, numbers)
 
 
-def _cli_json(argv: list[str]) -> tuple[int, dict[str, Any]]:
-    """Run a stabcheck command in-process and parse its ``--json`` output (so the report's numbers
-    are the commands' numbers)."""
-    import contextlib
-    import io
-    import json
-
-
-    # Deferred, and the one upward import left: the validation section still reads the validate
-    # command's JSON (tests/architecture/test_layers.py lists it as the known exception).
-    from stabcheck.cli import main
-
-    buffer = io.StringIO()
-    with contextlib.redirect_stdout(buffer):
-        code = main(argv)
-    return code, json.loads(buffer.getvalue())
-
-
 def _checks_table(result: dict[str, Any]) -> str:
     rows = [[c["name"], _fmt(c["margin"]), _fmt(c["error_estimate"]), _fmt(c["worst_time"]), f"**{c['verdict']}**"
              if c["verdict"] not in ("holds", "ok") else c["verdict"]] for c in result["checks"]]
     return _table(["check", "margin", "error estimate", "worst time [s]", "verdict"], rows)
 
 
+#: the validation runs of the report: label, gain overrides, mode, and whether its figures are drawn
+VALIDATION_RUNS: tuple[tuple[str, dict[str, Fraction], str, bool], ...] = (
+    ("paper gains, mode paper", {}, "paper", False),
+    ("paper gains, mode sharpened", {}, "sharpened", True),
+    ("k1 = 1.5, mode paper", {"k1": Fraction(3, 2)}, "paper", False),
+)
+
+
+def _validate_command(mode: str, overrides: dict[str, Fraction], t_end: float, extra: str = "") -> str:
+    """The ``validate`` command line that reproduces a run of this section."""
+    sets = "".join(f" --set {k}={_fmt(v)}" for k, v in overrides.items())
+    return f"python -m stabcheck validate --gains paper --mode {mode}{sets}{extra} --t-end {t_end:g}"
+
+
 def section_validation(ctx: Context) -> Section:
+    """The validation runs, the falsification search and the drawn cases, by the validation API
+    (the same functions the ``validate`` command calls, so the same numbers)."""
     s = ctx.settings
-    horizon = ["--t-end", f"{s.t_end:g}", "--quiet"]
-    runs = [("paper gains, mode paper", ["validate", "--gains", "paper", "--mode", "paper"]),
-            ("paper gains, mode sharpened", ["validate", "--gains", "paper", "--mode", "sharpened",
-                                             "--plot", str(s.figures / "validation")]),
-            ("k1 = 1.5, mode paper", ["validate", "--gains", "paper", "--set", "k1=1.5"])]
+    settings = RunSettings(t_end=s.t_end)
     parts, numbers, figures = [], {}, []
-    for label, argv in runs:
+    for label, overrides, mode, draw in VALIDATION_RUNS:
         ctx.progress(f"validation: {label}")
-        code, out = _cli_json(argv + horizon + ["--json"])
-        numbers[label] = {"exit": code, "checks": {c["name"]: c["verdict"] for c in out["checks"]},
+        design = Design(ctx.design.plant, ctx.design.gains.replace(**overrides), ctx.design.source)
+        choice = choose_point(design, mode)
+        result = validate_case(design, choice, paper_case(float(design.plant.s)), settings)
+        if draw:
+            plot_validation(result, s.figures / "validation")
+        out = result.to_dict()
+        numbers[label] = {"status": result.status, "checks": {c["name"]: c["verdict"] for c in out["checks"]},
                           "bound61": out["bound61"], "constants_valid": out["constants_valid"]}
-        text = [f"### {label}", "", f"Command: `python -m stabcheck {' '.join(argv[:-2] if '--plot' in argv else argv)} "
-                f"{' '.join(horizon[:2])}` (exit status {code}).", ""]
+        text = [f"### {label}", "", f"Command: `{_validate_command(mode, overrides, s.t_end)}` (verdict "
+                f"**{result.status}**).", ""]
         if not out["constants_valid"]:
             text += [f"No valid Lyapunov constants: {out['no_constants_reason']} Only the checks that need "
                      "none are made.", ""]
@@ -195,13 +211,14 @@ def section_validation(ctx: Context) -> Section:
         figures = sorted(p.name for p in (s.figures / "validation").glob("*.png"))
         parts.append("Figures (paper gains, mode sharpened):\n\n"
                      + "\n".join(f"![{n}](figures/validation/{n})" for n in figures))
+    sharpened = choose_point(ctx.design, "sharpened")
+    prefix = _validate_command("sharpened", {}, s.t_end)
     ctx.progress(f"falsification search, {s.search_evaluations} simulations")
-    code, found = _cli_json(["validate", "--gains", "paper", "--mode", "sharpened", "--search",
-                             str(s.search_evaluations)] + horizon + ["--json"])
-    worst = found.get("worst_case") or {}
-    numbers["falsification"] = {"exit": code, "margin": worst.get("margin"), "check": worst.get("check"),
-                                "verdict": worst.get("verdict"), "worst_time": worst.get("worst_time"),
-                                "replay": worst.get("replay")}
+    found = falsify(ctx.design, sharpened, settings, s.search_evaluations, replay_prefix=prefix)
+    worst = found.result().to_dict().get("worst_case") or {}
+    numbers["falsification"] = {"status": found.result().status, "margin": worst.get("margin"),
+                                "check": worst.get("check"), "verdict": worst.get("verdict"),
+                                "worst_time": worst.get("worst_time"), "replay": worst.get("replay")}
     params = ", ".join(f"{k} = {_fmt(v, 4)}" for k, v in (worst.get("parameters") or {}).items())
     parts.append("### Falsification search\n\n"
                  f"A global search ({worst.get('optimiser')}, {worst.get('evaluations')} simulations) over the "
@@ -211,28 +228,24 @@ def section_validation(ctx: Context) -> Section:
                  f"{_fmt(worst.get('worst_time'))} s, verdict **{worst.get('verdict')}**.\n\n"
                  f"Parameters: {params}.\n\nReplay: `{worst.get('replay')}`")
     ctx.progress(f"drawn cases: {s.examples}")
-    code, summary = _cli_json(["validate", "--gains", "paper", "--mode", "sharpened", "--examples",
-                               str(s.examples)] + horizon + ["--json"])
-    numbers["examples"] = {"exit": code, "checks": {c["name"]: [c["holds"], c["violated"], c["verdict"]]
-                                                     for c in summary["checks"]}}
+    drawn = summarise_examples(ctx.design, sharpened, draw_cases(s.examples, 0), settings, seed=0,
+                               replay_prefix=prefix)
+    summary = drawn.to_dict()
+    numbers["examples"] = {"status": drawn.status,
+                           "checks": {c["name"]: [c["holds"], c["violated"], c["verdict"]]
+                                      for c in summary["checks"]}}
     rows = [[c["name"], c["applicable"], c["holds"], c["undecided"], c["candidates"], c["violated"],
              _fmt(c["worst_margin"]), c.get("worst_example_verdict", c["verdict"])] for c in summary["checks"]]
-    parts.append(f"### {summary['examples']} drawn cases (seed {summary['seed']})\n\n"
+    parts.append(f"### {summary['examples']} drawn cases (seed {summary['seed']}; "
+                 f"`{prefix} --examples {s.examples}`)\n\n"
                  + _table(["check", "cases", "holds", "undecided", "violation on the base run", "violated after "
                            "refinement", "worst margin", "worst case's verdict"], rows))
     body = ("The theorem's inequalities along simulated trajectories ([validation](validation.md)): each check "
             "is a signed margin with its error estimate and worst instant; it holds when the margin exceeds "
             "the error estimate at every instant, is violated only when refinement (Δt and Δz halved twice, "
             "compared at the same instant) confirms a violation beyond it, and is undecided otherwise "
-            "(exit status 0, 1, 3).\n\n" + "\n\n".join(parts))
+            "(`validate` exits 0, 1, 3).\n\n" + "\n\n".join(parts))
     return Section("Validation against simulation", body, numbers, figures)
-
-
-def _short_json(obj: Any, limit: int = 3000) -> str:
-    import json
-
-    text = json.dumps(obj, indent=1, default=str)
-    return text if len(text) <= limit else text[:limit] + "\n..."
 
 
 def section_claims(ctx: Context) -> Section:
@@ -253,13 +266,16 @@ def section_claims(ctx: Context) -> Section:
         return audit.get(step, "not audited")
 
     k1b = bounds["k1_boundary:paper"]
+    gains = ctx.design.gains
+    B = _fmt(gains.B)
+    calm = [label for label, m in sens.items() if label.startswith("ωx") and m["first_breach_time"] is None]
     pdd = next((v for k, v in audit.items() if k.startswith("Theorem 1: p")), "not audited")
     rows = [
         ["The gains of Section IV satisfy (44)-(51) (so Theorem 1 applies to them)",
          f"**No.** Verdict `{verdicts['paper']['verdict']}` as printed and `{verdicts['corrected']['verdict']}` "
          f"when corrected; smallest infeasible subset {', '.join(verdicts['paper']['infeasible_subset'])}. "
          f"With the other gains fixed, κ1 must lie below {', '.join(f'{b:.6f}' for b in k1b) or '—'} "
-         f"(paper's κ1 = 3). With the sharpened, still valid, conditions: `{verdicts['sharpened']['verdict']}`.",
+         f"(paper's κ1 = {_fmt(gains.k1)}). With the sharpened, still valid, conditions: `{verdicts['sharpened']['verdict']}`.",
          "`python -m stabcheck --gains paper`; `... --mode sharpened`; `python -m stabcheck sweep --gains "
          "paper --param k1 --range 0.1:10:100`"],
         ["Lemma 3: |Hc| ≤ ϖ Hb by Lemmas 1-2 (33); (42) with ∫p² ≤ s∫p′²",
@@ -278,14 +294,14 @@ def section_claims(ctx: Context) -> Section:
          "(at every resolution tried; the runs are not converged, but ẋ at t = 0 is "
          f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself).",
          "`python -m stabcheck simulate --gains paper --json`"],
-        ["Figs. 4-5: |p(s,t)| stays below B = 0.12 under the control",
+        [f"Figs. 4-5: |p(s,t)| stays below B = {B} under the control",
          f"Simulated (Δt = 1e-4): max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
          f"{_fmt(ctrl['first_breach_time'])} s; {breaches} of {len(sens)} variants of the unstated ωx, x(0), "
          f"ub(0), p̈′ estimate reach B; constraint check with valid constants: "
          f"**{sharp['checks'].get('constraint')}**. The Nussbaum state moves at "
          f"{_fmt(abs(sim_['initial_control']['xdot']), 2)} per second from t = 0, so the breach belongs to "
-         "sampled implementations; for the continuous-time loop it is not decided. Only ωx ≈ 1e-12 gives the "
-         "paper's picture.",
+         "sampled implementations; for the continuous-time loop it is not decided. Of the ωx tried, "
+         + (", ".join(calm) if calm else "none") + " keep the tip below B over the horizon.",
          "`python -m stabcheck simulate --gains paper`; `python -m stabcheck validate --gains paper`"],
         ["Figs. 6-7: |u| ≤ uM, with no chattering (contribution iii)",
          f"|u| ≤ uM holds by construction (max |u| = {_fmt(ctrl['max_abs_u'])}); but u is saturated "
@@ -296,8 +312,9 @@ def section_claims(ctx: Context) -> Section:
          f"**{conv['closed loop']['converged']}** (monitor verdicts {', '.join(conv['closed loop']['verdict_codes'])}).",
          "`python -m stabcheck converge --gains paper`"],
         ["Bound (61) bounds the deflection",
-         f"With valid constants, (61) at t = 0 allows |p| ≤ {_fmt(sharp['bound61']['t0'])} m (B = 0.12 m); "
-         "it never constrains the run.", "`python -m stabcheck validate --gains paper --mode sharpened --json`"],
+         f"With valid constants, (61) at t = 0 allows |p| ≤ {_fmt(sharp['bound61']['t0'])} m (B = {B} m); "
+         + ("it never constrains the run (vacuous at every stored instant)." if sharp["bound61"]["vacuous"] else
+            f"it is vacuous on {100 * sharp['bound61']['vacuous_fraction']:.1f}% of the stored instants."), "`python -m stabcheck validate --gains paper --mode sharpened --json`"],
     ]
     body = _table(["claim of the paper", "what this package finds", "evidence (re-run)"], rows)
     return Section("Claims and findings", body, {"rows": len(rows)})

@@ -6,13 +6,12 @@ Layers, bottom to top::
     sim | proofs | stabcheck.search     numerics, the audit, the convex search and exact decision
     stabcheck.validation                the theorem checked on simulated trajectories
     stabcheck.campaign | stabcheck.design
-    stabcheck.report                    renderers of computed results
+    stabcheck.report | stabcheck.api    renderers of computed results; the documented Python API
     stabcheck.cli                       argparse commands and the one error boundary
 
 Packages on one level are siblings and never import each other.  ``stabcheck``
-itself (the documented API) and ``from stabcheck import __version__`` sit
-outside the order: the API resolves its names lazily, so importing it pulls in
-nothing.
+itself and ``from stabcheck import __version__`` sit outside the order: it
+resolves the API's names lazily, so importing it pulls in nothing.
 """
 
 from __future__ import annotations
@@ -28,16 +27,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("sim", "proofs", "stabcheck.search"),
     ("stabcheck.validation",),
     ("stabcheck.campaign", "stabcheck.design"),
-    ("stabcheck.report",),
+    ("stabcheck.report", "stabcheck.api"),
     ("stabcheck.cli",),
     ("stabcheck.__main__",),
 )
 #: Known exceptions, each with its reason; the list only shrinks.
-UPWARD_EXCEPTIONS = {
-    ("stabcheck.report.sections", "stabcheck.cli"):
-        "the validation section reads the validate command's JSON in-process, until the validation "
-        "summaries are result objects of stabcheck.validation",
-}
+UPWARD_EXCEPTIONS: dict[tuple[str, str], str] = {}
 RANK = {unit: level for level, units in enumerate(LAYERS) for unit in units}
 
 
@@ -150,3 +145,15 @@ def test_no_file_cycles() -> None:
         if m not in state:
             visit(m, [])
     assert not cycles, "import cycles between files:\n" + "\n".join(" -> ".join(c) for c in cycles)
+
+
+def test_api_imports_nothing_eagerly() -> None:
+    """``import stabcheck`` loads no project module (and so no solver or compiler) until a name is used."""
+    import subprocess
+    import sys
+
+    code = ("import sys, stabcheck; loaded = sorted(m for m in sys.modules if m.startswith(('stabcheck.', 'sim', "
+            "'proofs', 'cvxpy', 'numba'))); print(loaded); assert not loaded, loaded; "
+            "stabcheck.load_design; assert 'stabcheck.api' in sys.modules")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stdout + done.stderr

@@ -108,7 +108,7 @@ def test_validation_numbers_match_validate_command(quick_report: tuple[str, dict
     reported = numbers["Validation against simulation"]["paper gains, mode sharpened"]
     code, out = run_json(capsys, ["validate", "--gains", "paper", "--mode", "sharpened", "--t-end", t_end,
                                   "--json", "--quiet"])
-    assert code == reported["exit"]
+    assert code == {"holds": 0, "violated": 1, "undecided": 3}[reported["status"]]
     assert reported["checks"] == {c["name"]: c["verdict"] for c in out["checks"]}
     assert reported["bound61"]["t0"] == pytest.approx(out["bound61"]["t0"], rel=1e-12)
     infeasible = numbers["Validation against simulation"]["paper gains, mode paper"]
