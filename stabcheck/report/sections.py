@@ -295,7 +295,7 @@ def section_claims(ctx: Context) -> Section:
          f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself).",
          "`python -m stabcheck simulate --gains paper --json`"],
         [f"Figs. 4-5: |p(s,t)| stays below B = {B} under the control",
-         f"Simulated (Δt = 1e-4): max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
+         f"Simulated (Δt = {_fmt(r['sim:controlled'].parameters['dt'])}): max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
          f"{_fmt(ctrl['first_breach_time'])} s; {breaches} of {len(sens)} variants of the unstated ωx, x(0), "
          f"ub(0), p̈′ estimate reach B; constraint check with valid constants: "
          f"**{sharp['checks'].get('constraint')}**. The Nussbaum state moves at "
