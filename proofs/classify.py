@@ -1,4 +1,6 @@
-"""Classify a changed claim against the certified one: valid, valid-but-weaker, wrong (with a counterexample), undecided.
+"""Classify a changed claim against the certified one.
+
+Valid, valid-but-weaker, wrong (with a counterexample), undecided.
 
 The mutation tests change a certified claim (flip a sign, drop a factor 1/2, replace s
 by s^2, add a term) and ask this module what the change did:

@@ -34,7 +34,8 @@ def render(steps: Iterable[ProofStep]) -> str:
     """The errata (markdown)."""
     steps = list(steps)
     definitions = ", ".join(s.step for s in steps if s.findings is DEFINITION)
-    lines = [HEADER.replace("DEFINITIONS", definitions), "## Summary", "", "| step | status | what is wrong |", "|---|---|---|"]
+    lines = [HEADER.replace("DEFINITIONS", definitions), "## Summary", "", "| step | status | what is wrong |",
+             "|---|---|---|"]
     flagged = [s for s in steps if s.status is not Status.VERIFIED]
     for s in flagged:
         lines.append(f"| {s.step} | {s.status.value} | {_cell(s.reason)} |")

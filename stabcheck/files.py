@@ -25,7 +25,8 @@ from typing import Any
 #: the figure formats the commands write (matplotlib infers the format from the suffix)
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
-__all__ = ["FIGURE_SUFFIXES", "OutputError", "check_output_file", "check_output_dir", "atomic_write", "atomic_write_text",
+__all__ = ["FIGURE_SUFFIXES", "OutputError", "check_output_file", "check_output_dir", "atomic_write",
+           "atomic_write_text",
            "save_figure", "staged_tree"]
 
 

@@ -395,7 +395,8 @@ def pair_row(name: str) -> ProofStep:
         if point is not None:
             evidence += ". Counterexample: " + field_42_counterexample(point, a, b)
     return ProofStep(step, claim, Findings(certified=certified, refuted=refuted),
-                     "tau2, tau3 bound beta c |int p pdot| by beta c (a int p'^2 + b int pdot^2): valid iff 4ab >= 4s^2/pi^2",
+                     "tau2, tau3 bound beta c |int p pdot| by beta c (a int p'^2 + b int pdot^2): valid "
+                     "iff 4ab >= 4s^2/pi^2",
                      evidence + ".", None if certified else "4 a b >= 4 s^2/pi^2, e.g. y = 1/2 with C >= 4 s^2/pi^2")
 
 

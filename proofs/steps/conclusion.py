@@ -200,7 +200,8 @@ def step_56() -> ProofStep:
         "(56)", "H(t) <= H(0) e^{-sigma t} + rho/sigma with a constant rho > 0 (as (32) states), rho = rho0 + "
         "(sigma/omega_x) int_0^t (eta N - 1) xdot e^{-sigma(t-tau)} dtau",
         Findings(certified=False, inference_refuted=identity and family["refutes"]),
-        "true with rho = rho(t); a constant rho does not follow from (54): a family meeting its premises has H unbounded",
+        "true with rho = rho(t); a constant rho does not follow from (54): a family meeting its premises "
+        "has H unbounded",
         f"sympy: right side of (55) = H(0) e^(-sigma t) + rho/sigma - rho0 e^(-sigma t)/sigma ({identity}), so "
         f"the inequality holds with the t-dependent rho(t). The formula does not make rho positive: along "
         f"x(tau) = tau, eta = 1, {path}. Nor does (54) make it bounded ('Lemma 3 in [50]'): "
@@ -266,7 +267,9 @@ def steps() -> list[ProofStep]:
 
 
 def step_59(tanh: dict[str, bool], peak: float) -> ProofStep:
-    """(59): printed d uo/d uo; read literally (= 1) the bound |ub| <= uM/2 fails at ub = uM; with d uo/d ub it holds."""
+    """(59): printed d uo/d uo; read literally (= 1) the bound |ub| <= uM/2 fails at ub = uM.
+
+    With d uo/d ub it holds."""
     ub_, uM_ = sp.symbols("u_b u_M", positive=True)
     u = sp.Symbol("u_o", real=True)
     literal_factor = sp.diff(u, u)                                         # d uo/d uo

@@ -66,7 +66,8 @@ def steps() -> list[ProofStep]:
             extra = (f" As a rate, tau2 needs (42) with a = chi3 s, b = 1/chi3, valid for every field iff "
                      f"4ab - 4s^2/pi^2 = {sp.sstr(printed_pair)} >= 0, i.e. iff s <= "
                      f"{', '.join(sp.sstr(r) for r in roots)}; counterexample family (that of (42)), violating it "
-                     f"for every larger s: {family['text']}. The constant s is Lemma 2's (misused), so the error is (48)'s: with "
+                     f"for every larger s: {family['text']}. The constant s is Lemma 2's (misused), so "
+                     f"the error is (48)'s: with "
                      "tau2 = beta T - beta chi3 c s^2 the printed (49) is valid for every s (see (49)).")
         elif name == "(49)":
             findings = Findings(certified=ok and nonnegative(with_corrected_48))

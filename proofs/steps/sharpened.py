@@ -184,7 +184,8 @@ def paper_set_range() -> ProofStep:
     condition = sp.sstr(widest.conditions[0]) if widest.conditions else "none"
     ok = all(c.unconditional for c in conclusion) and widest.ok and all(c.ok for c in combined) and cx["violated"]
     return ProofStep(
-        "paper set", "the printed conditions (44)-(51) with Lemma 3 imply (43), hence (53), for every s <= pi^2 (the printed (42) fails beyond)",
+        "paper set", "the printed conditions (44)-(51) with Lemma 3 imply (43), hence (53), for every s "
+                     "<= pi^2 (the printed (42) fails beyond)",
         Findings(certified=ok),
         "printed varpi is valid for every s; printed tau2 = beta T - beta chi3 c s is valid iff s <= pi^2",
         f"(34) with the printed varpi, every s: {all(c.unconditional for c in conclusion)}; (42) with C = s, y = 1: "

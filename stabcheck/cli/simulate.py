@@ -135,6 +135,10 @@ def _g(value: Any, spec: str = ".6g") -> str:
     return "n/a" if value is None else format(value, spec)
 
 
+def _percent(fraction: float | None) -> float | None:
+    return None if fraction is None else 100 * fraction
+
+
 def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, Any]) -> None:
     mode = "free string (u = 0)" if params["free"] else "closed loop"
     print(f"{mode}: t_end = {params['t_end']:g} s, dt = {params['dt']:g}, dz = {params['dz']:g}, "
@@ -148,7 +152,7 @@ def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, An
         ("x range", f"[{_g(mon['x_min'])}, {_g(mon['x_max'])}]"),
         ("N(x) range", f"[{_g(mon['N_min'])}, {_g(mon['N_max'])}]"),
         ("sign changes of u", f"{mon['u_sign_changes']} ({_g(mon['sign_changes_per_second'], '.3g')} per s)"),
-        ("time saturated", f"{_g(None if mon['saturated_fraction'] is None else 100 * mon['saturated_fraction'], '.2f')}%"),
+        ("time saturated", f"{_g(_percent(mon['saturated_fraction']), '.2f')}%"),
         ("finite", str(mon["finite"])),
         ("t_end reached", f"{mon['t_end_reached']} (stopped at t = {mon['stop_time']:.6g} s: {mon['stop_reason']})"),
     ]

@@ -75,7 +75,8 @@ def register(sub: Any, common_parser: Any) -> None:
     sim.add_argument("--p0-scale", type=float, default=1.0, metavar="F",
                      help="multiply p(z,0) by F (the one explicit rescaling of the initial deflection; printed "
                           "and stored; default 1)")
-    sim.add_argument("--pddot", "--pddot-estimate", dest="pddot_estimate", choices=("model", "difference"), default="model",
+    sim.add_argument("--pddot", "--pddot-estimate", dest="pddot_estimate", choices=("model", "difference"),
+                     default="model",
                      help="how the controller obtains p_tt'(s,t) in (20) (default model)")
     val = parser.add_argument_group("validation")
     val.add_argument("--point", metavar="zeta=..,beta=..,chi1=..,...",

@@ -89,7 +89,8 @@ def section_simulation(ctx: Context) -> Section:
         f"{frequency:.2g} cycles per second, far faster than any time step can follow: a sampled implementation "
         "turns ub into a pseudo-random sequence and u into a saturated bang-bang input. That is what the "
         "simulation shows at every resolution tried (see the convergence section: single runs do not converge, "
-        "while their statistics are the same at every resolution). Whether the continuous-time loop, whose input would switch at that rate and "
+        "while their statistics are the same at every resolution). Whether the continuous-time loop, "
+        "whose input would switch at that rate and "
         "average out, crosses B is not decided by any simulation at a resolvable time step; in neither case "
         "does the control act as the paper's figures show. The sensitivity table below shows which ωx keep "
         "the tip below B.")
@@ -275,7 +276,8 @@ def section_claims(ctx: Context) -> Section:
          f"**No.** Verdict `{verdicts['paper']['verdict']}` as printed and `{verdicts['corrected']['verdict']}` "
          f"when corrected; smallest infeasible subset {', '.join(verdicts['paper']['infeasible_subset'])}. "
          f"With the other gains fixed, κ1 must lie below {', '.join(f'{b:.6f}' for b in k1b) or '—'} "
-         f"(paper's κ1 = {_fmt(gains.k1)}). With the sharpened, still valid, conditions: `{verdicts['sharpened']['verdict']}`.",
+         f"(paper's κ1 = {_fmt(gains.k1)}). With the sharpened, still valid, conditions: "
+         f"`{verdicts['sharpened']['verdict']}`.",
          "`python -m stabcheck --gains paper`; `... --mode sharpened`; `python -m stabcheck sweep --gains "
          "paper --param k1 --range 0.1:10:100`"],
         ["Lemma 3: |Hc| ≤ ϖ Hb by Lemmas 1-2 (33); (42) with ∫p² ≤ s∫p′²",
@@ -295,7 +297,8 @@ def section_claims(ctx: Context) -> Section:
          f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself).",
          "`python -m stabcheck simulate --gains paper --json`"],
         [f"Figs. 4-5: |p(s,t)| stays below B = {B} under the control",
-         f"Simulated (Δt = {_fmt(r['sim:controlled'].parameters['dt'])}): max |p(s,t)| = {_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
+         f"Simulated (Δt = {_fmt(r['sim:controlled'].parameters['dt'])}): max |p(s,t)| = "
+         f"{_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
          f"{_fmt(ctrl['first_breach_time'])} s; {breaches} of {len(sens)} variants of the unstated ωx, x(0), "
          f"ub(0), p̈′ estimate reach B; constraint check with valid constants: "
          f"**{sharp['checks'].get('constraint')}**. The Nussbaum state moves at "
@@ -309,12 +312,14 @@ def section_claims(ctx: Context) -> Section:
          f"times in {_fmt(sim_['t_end'])} s.", "`python -m stabcheck simulate --gains paper --json`"],
         ["The simulation results are reproducible with finite differences Δz = 0.05, Δt = 1e-4",
          f"Free string converged: **{conv['free string']['converged']}**; closed loop converged: "
-         f"**{conv['closed loop']['converged']}** (monitor verdicts {', '.join(conv['closed loop']['verdict_codes'])}).",
+         f"**{conv['closed loop']['converged']}** (monitor verdicts "
+         f"{', '.join(conv['closed loop']['verdict_codes'])}).",
          "`python -m stabcheck converge --gains paper`"],
         ["Bound (61) bounds the deflection",
          f"With valid constants, (61) at t = 0 allows |p| ≤ {_fmt(sharp['bound61']['t0'])} m (B = {B} m); "
          + ("it never constrains the run (vacuous at every stored instant)." if sharp["bound61"]["vacuous"] else
-            f"it is vacuous on {100 * sharp['bound61']['vacuous_fraction']:.1f}% of the stored instants."), "`python -m stabcheck validate --gains paper --mode sharpened --json`"],
+            f"it is vacuous on {100 * sharp['bound61']['vacuous_fraction']:.1f}% of the stored instants."),
+         "`python -m stabcheck validate --gains paper --mode sharpened --json`"],
     ]
     body = _table(["claim of the paper", "what this package finds", "evidence (re-run)"], rows)
     return Section("Claims and findings", body, {"rows": len(rows)})

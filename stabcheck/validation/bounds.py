@@ -94,7 +94,8 @@ class Bound56Report:
             return (f"(56) is VACUOUS on this run: the tip bound it guarantees is B to round-off at every stored "
                     f"instant; {rho}")
         if self.first_vacuous_time is not None:
-            return (f"(56) guarantees |p(s,0)| <= {self.tip_bound_t0:.6g} m (gap {self.gap_t0:.3g} m to B = {self.B:g}) "
+            return (f"(56) guarantees |p(s,0)| <= {self.tip_bound_t0:.6g} m (gap {self.gap_t0:.3g} m to "
+                    f"B = {self.B:g}) "
                     f"at t = 0, but from t = {self.first_vacuous_time:.6g} s on its guarantee is B to round-off "
                     f"(vacuous on {100 * self.vacuous_fraction:.1f}% of the instants); {rho}")
         return (f"(56) keeps |p(s,t)| at least {self.gap_min:.3g} m below B = {self.B:g} throughout (gap "

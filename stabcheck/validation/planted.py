@@ -62,7 +62,9 @@ class PlantedProblem:
 
     @property
     def measure(self) -> float:
-        """The region's fraction of the box: the k-ball's volume, halved per coordinate where the centre is on a face."""
+        """The region's fraction of the box.
+
+        The k-ball's volume, halved per coordinate where the centre is on a face."""
         k = len(self.active)
         volume = math.pi ** (k / 2) / math.gamma(k / 2 + 1) * self.radius ** k
         on_face = sum(1 for c in self.centre if c in (0.0, 1.0))

@@ -124,7 +124,8 @@ def refine_result(result: ValidationResult, refined: Sequence[ValidationResult],
     for k, r in enumerate(refined):
         if r.run["stop_reason"] != result.run["stop_reason"] or \
                 abs(r.run["stop_time"] - result.run["stop_time"]) > settings.spacing:
-            notes.append(f"the run at {_label(k + 1)} stops at t = {r.run['stop_time']:.6g} s ({r.run['stop_reason']}), "
+            notes.append(f"the run at {_label(k + 1)} stops at t = {r.run['stop_time']:.6g} s "
+                         f"({r.run['stop_reason']}), "
                          f"the base run at t = {result.run['stop_time']:.6g} s ({result.run['stop_reason']}): the "
                          "trajectory is not converged in time step and grid")
     return replace(result, checks=tuple(new_checks), refinement=info, notes=tuple(notes))

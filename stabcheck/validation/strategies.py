@@ -36,7 +36,8 @@ from stabcheck.validation.cases import (
     Shape,
 )
 
-__all__ = ["PROFILES", "register_profiles", "ignore_local_constants", "shape_strategy", "velocity_strategy", "disturbance_strategy",
+__all__ = ["PROFILES", "register_profiles", "ignore_local_constants", "shape_strategy", "velocity_strategy",
+           "disturbance_strategy",
            "case_strategy", "cases_strategy", "design_strategy"]
 
 #: the health checks every profile suppresses (a case is a large example by design; runs are slow)

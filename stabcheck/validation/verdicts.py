@@ -186,7 +186,8 @@ def judge(name: str, statement: str, series: Margins, *, strict: bool, needs_con
         exact_zero = (not strict) and bool(np.all(lower >= 0))
         if bool(np.all(lower > 0)) or exact_zero:
             verdict = HOLDS
-            reason = f"the margin exceeds its error estimate at every instant; smallest excess {at}: {_fmt(m)} > {_fmt(e)}"
+            reason = (f"the margin exceeds its error estimate at every instant; smallest excess {at}: "
+                      f"{_fmt(m)} > {_fmt(e)}")
         else:
             verdict = UNDECIDED
             reason = f"margin {_fmt(m)} lies within its error estimate {_fmt(e)} {at}"

@@ -234,7 +234,8 @@ def test_checker_constants_match_the_audited_steps() -> None:
     assert constants.sigma3(v) == min(rates)
     assert constants.sigma(v) == min(rates) / (1 + varpi)
     H0, rho = Fraction(3, 10), Fraction(1, 100)
-    assert constants.bound61_squared(v, H0, rho) == 2 * v.s / (v.zeta * (1 - varpi) * v.T) * (H0 + rho / (min(rates) / (1 + varpi)))
+    expected = 2 * v.s / (v.zeta * (1 - varpi) * v.T) * (H0 + rho / (min(rates) / (1 + varpi)))
+    assert constants.bound61_squared(v, H0, rho) == expected
 
 
 def test_every_mode_is_audited() -> None:

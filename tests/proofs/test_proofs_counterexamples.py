@@ -90,7 +90,8 @@ def test_misprints_read_literally_fail() -> None:
     zT, k1, chi1, chi2, B, v1, P, pds = 1.0, 1.0, 1.0, 1.0, 0.12, -0.05, 0.01, 0.05
     Q = B * B - v1 * v1
     exact_cross = -zT * k1 * pds * v1 / Q - k1 * zT * v1 * P
-    bound_cross = zT * k1 * pds ** 2 / (2 * chi2 * Q) + zT * k1 * chi2 * v1 ** 2 / (2 * Q) + k1 * zT * chi1 * Q * P ** 2 / 2
+    bound_cross = (zT * k1 * pds ** 2 / (2 * chi2 * Q) + zT * k1 * chi2 * v1 ** 2 / (2 * Q)
+                   + k1 * zT * chi1 * Q * P ** 2 / 2)
     assert exact_cross > bound_cross
     # (52) with z1 near B and v1 = 0: -tau1 ln(B^2/(B^2 - z1^2)) makes the bound negative
     tau1, z1 = 1.0, 0.119

@@ -197,9 +197,10 @@ def test_no_random_point_where_the_reduction_says_infeasible(mode, k1):
     import dataclasses
     hits = 0
     for row in _samples(cs, P, g, rng, 4000):
-        v = dataclasses.replace(vf, **dict(zip(("zeta", "beta", "chi1", "chi2", "chi3", "chi4"), map(float, row), strict=True)))
+        names = ("zeta", "beta", "chi1", "chi2", "chi3", "chi4")
+        v = dataclasses.replace(vf, **dict(zip(names, map(float, row), strict=True)))
         if all(c.raw(v) > -1e-9 for c in CONDITIONS):  # float prefilter, generous
-            aux = Auxiliary(**{k: Fr(float(x)) for k, x in zip(("zeta", "beta", "chi1", "chi2", "chi3", "chi4"), row, strict=True)})
+            aux = Auxiliary(**{k: Fr(float(x)) for k, x in zip(names, row, strict=True)})
             assert not check_point(cs, P, g, aux).ok, aux
             hits += 1
     assert hits < 4000

@@ -132,7 +132,8 @@ def test_wide_designs_in_floats_and_exact_agree():
         cs = condition_set(mode)
         for _ in range(20):
             e = rng.uniform(-3, 3, 6)
-            plant = Plant(s=Fr(repr(float(10 ** (e[0] / 3)))), c=Fr(repr(float(10 ** e[1]))), m=Fr(repr(float(10 ** e[2]))),
+            plant = Plant(s=Fr(repr(float(10 ** (e[0] / 3)))), c=Fr(repr(float(10 ** e[1]))),
+                          m=Fr(repr(float(10 ** e[2]))),
                           T=Fr(repr(float(10 ** e[3]))), M=1, D="0.1")
             k1 = np.geomspace(1e-3, 1e3, 13)
             batch = decide_batch(cs, plant, G.replace(k3=Fr(repr(float(10 ** e[4])))), {"k1": k1})
