@@ -157,3 +157,10 @@ def test_api_imports_nothing_eagerly() -> None:
             "stabcheck.load_design; assert 'stabcheck.api' in sys.modules")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stdout + done.stderr
+
+
+def test_docs_architecture_lists_every_module() -> None:
+    """docs/architecture.md names every module, so a newcomer's map of the package is complete."""
+    text = (ROOT / "docs" / "architecture.md").read_text(encoding="utf-8")
+    missing = [m for m in MODULES if f"`{m}`" not in text]
+    assert not missing, f"docs/architecture.md does not list: {missing}"
