@@ -1,11 +1,14 @@
-"""Monitors of a run, computed from the stored :class:`~sim.trajectory.Trajectory` (never in the step loop).
+"""Monitors of a run: reductions the kernel accumulated at every time level, and a verdict.
 
 :func:`compute_monitors` gives the constraint |p(s,t)| < B, the input bound
 |u| <= uM (4), the command ub (18), the Nussbaum state x and gain N(x) (24),
-chattering (sign changes of u) and saturation (time with |u| > 0.99 uM), finiteness,
-and a verdict that says plainly what happened.  Signals are sampled at the stored
-instants (every ``store_every`` levels): sign changes faster than that are not
-counted, so use ``store_every=1`` to resolve chattering at the time step.
+chattering (sign changes of u) and saturation (the fraction of time levels with
+|u| >= 0.99 uM), the running Nussbaum integral (1/omega_x) int (eta N(x) - 1) x' dt,
+the barrier margin min (B - |p(s,t)|), finiteness, whether the controller's fast
+dynamics are resolved by dt, and a verdict that says plainly what happened.  All of
+these come from ``Trajectory.step_monitors``, accumulated inside the compiled step at
+every level (:func:`sim.controller.monitor_level`), so ``store_every`` changes only
+what is stored.  A trajectory without them (an old file) falls back to its stored samples.
 
 :func:`energy_balance` checks the scheme's discrete energy identity (needs ``store_every=1``).
 """
@@ -21,13 +24,12 @@ from numpy.typing import NDArray
 
 from stabcheck.model.params import Plant
 
-from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
+from .controller import RESOLVED_STEP, SATURATION_LEVEL
+from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, STOP_STIFF, Trajectory
 
 __all__ = ["Monitors", "compute_monitors", "EnergyBalance", "energy_balance", "discrete_energy",
-           "CHATTER_RATE", "SATURATION_LEVEL", "GROWTH_FACTOR", "JSON_KEYS"]
+           "CHATTER_RATE", "SATURATION_LEVEL", "GROWTH_FACTOR", "JSON_KEYS", "RESOLVED_STEP"]
 
-#: |u| > SATURATION_LEVEL * uM counts as saturated.
-SATURATION_LEVEL = 0.99
 #: more than this many sign changes of u per second is reported as chattering
 #: (the string's third natural frequency is about 7 Hz, i.e. 14 sign changes per second).
 CHATTER_RATE = 20.0
@@ -69,6 +71,19 @@ class Monitors:
     t_end: float
     sample_interval: float
     free: bool
+    loop: str = "sampled"
+    nussbaum_integral: float = float("nan")
+    max_phase_step: float = float("nan")
+    phase_resolved: bool = True
+    max_growth_step: float = float("nan")
+    growth_resolved: bool = True
+    explicit_limit_dt: float | None = None
+    from_every_level: bool = False
+
+    @property
+    def resolved(self) -> bool:
+        """dt resolves the controller's fast dynamics: x's phase and the loop's growing rates."""
+        return self.phase_resolved and self.growth_resolved
 
     def to_dict(self) -> dict[str, Any]:
         raw = asdict(self)
@@ -93,44 +108,74 @@ def compute_monitors(traj: Trajectory) -> Monitors:
     N = traj.signals["N"]
     arrays = [traj.p, traj.pdot] + list(traj.signals.values())
     finite = traj.stop_reason != STOP_NONFINITE and all(bool(np.all(np.isfinite(a))) for a in arrays)
-    max_ps = float(ps.max()) if ps.size else float("nan")
+    sm = traj.step_monitors
+    every = bool(sm) and bool(sm.get("levels"))
+    duration = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    sample_interval = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    if every:
+        max_ps = float(sm["max_abs_boundary_deflection"])
+        breach_time = sm.get("first_breach_time")
+        sign_changes = int(sm["u_sign_changes"])
+        saturated_fraction = float(sm["saturated_fraction"])
+        max_u = float(sm["max_abs_u"] or 0.0)
+        lo_ub, hi_ub = sm["ub_min"], sm["ub_max"]
+        max_ub = max(abs(lo_ub), abs(hi_ub)) if lo_ub is not None and hi_ub is not None else 0.0
+        x_min = float(sm["x_min"]) if sm["x_min"] is not None else 0.0
+        x_max = float(sm["x_max"]) if sm["x_max"] is not None else 0.0
+        N_min = float(sm["N_min"]) if sm["N_min"] is not None else 0.0
+        N_max = float(sm["N_max"]) if sm["N_max"] is not None else 0.0
+        duration = (float(sm["levels"]) - 1.0) * float(params["dt"])
+    else:
+        max_ps = float(ps.max()) if ps.size else float("nan")
+        hit = np.nonzero(ps >= B)[0]
+        breach_time = float(t[hit[0]]) if hit.size else None
+        signs = np.sign(u[u != 0.0])
+        sign_changes = int(np.count_nonzero(signs[1:] != signs[:-1])) if signs.size > 1 else 0
+        if t.size > 1:
+            saturated = (np.abs(u[:-1]) >= SATURATION_LEVEL * uM)
+            saturated_fraction = float((np.diff(t) * saturated).sum() / (t[-1] - t[0]))
+        else:
+            saturated_fraction = float(abs(u[0]) >= SATURATION_LEVEL * uM) if u.size else 0.0
+        max_u = float(np.abs(u).max()) if u.size else 0.0
+        max_ub = float(np.abs(ub).max()) if ub.size else 0.0
+        x_min = float(x.min()) if x.size else 0.0
+        x_max = float(x.max()) if x.size else 0.0
+        N_min = float(N.min()) if N.size else 0.0
+        N_max = float(N.max()) if N.size else 0.0
     if traj.stop_reason == STOP_BARRIER and math.isfinite(traj.stop_value):
         max_ps = max(max_ps, traj.stop_value)
-    breach = np.nonzero(ps >= B)[0]
-    if breach.size:
-        first_breach: float | None = float(t[breach[0]])
+    if breach_time is not None:
+        first_breach: float | None = float(breach_time)
     elif traj.stop_reason == STOP_BARRIER:
         first_breach = traj.stop_time
     else:
         first_breach = None
-    signs = np.sign(u[u != 0.0])
-    sign_changes = int(np.count_nonzero(signs[1:] != signs[:-1])) if signs.size > 1 else 0
-    if t.size > 1:
-        dt_samples = np.diff(t)
-        saturated = (np.abs(u[:-1]) > SATURATION_LEVEL * uM)
-        saturated_fraction = float((dt_samples * saturated).sum() / (t[-1] - t[0]))
-        duration = float(t[-1] - t[0])
-        sample_interval = float(np.median(dt_samples))
-    else:
-        saturated_fraction = float(abs(u[0]) > SATURATION_LEVEL * uM) if u.size else 0.0
-        duration = 0.0
-        sample_interval = 0.0
     rate = sign_changes / duration if duration > 0 else 0.0
-    max_u = float(np.abs(u).max()) if u.size else 0.0
-    max_ub = float(np.abs(ub).max()) if ub.size else 0.0
     t_end = float(params["t_end"])
     reached = traj.stop_reason == STOP_COMPLETED
+    phase_step = float(sm.get("max_phase_step") or 0.0) if every else float("nan")
+    growth_step = float(sm.get("max_growth_step") or 0.0) if every else float("nan")
     code, verdict = _verdict(traj, free=free, B=B, uM=uM, first_breach=first_breach, max_ps=max_ps,
-                             max_u=max_u, max_ub=max_ub, x=x, saturated_fraction=saturated_fraction,
-                             sign_changes=sign_changes, rate=rate, finite=finite)
+                             max_u=max_u, max_ub=max_ub, x=np.array([x_min, x_max]),
+                             saturated_fraction=saturated_fraction, sign_changes=sign_changes, rate=rate,
+                             finite=finite)
+    nussbaum = sm.get("nussbaum_integral") if every else None
+    if not free and every and (phase_step > RESOLVED_STEP or growth_step > RESOLVED_STEP):
+        verdict += (f"; UNRESOLVED by dt = {float(params['dt']):g}: max |x'| dt = {phase_step:.3g} rad, max dt Re(lambda) "
+                    f"= {growth_step:.3g} of the controller's growing rate (both must stay below {RESOLVED_STEP:g}): "
+                    "this run is not the continuous-time loop")
     return Monitors(
         max_abs_boundary_deflection=max_ps, first_breach_time=first_breach, max_abs_u=max_u,
-        max_abs_ub=max_ub, x_min=float(x.min()) if x.size else 0.0, x_max=float(x.max()) if x.size else 0.0,
+        max_abs_ub=max_ub, x_min=x_min, x_max=x_max,
         u_sign_changes=sign_changes, saturated_fraction=saturated_fraction, finite=finite,
         t_end_reached=reached, verdict=verdict, verdict_code=code, B=B, uM=uM, barrier_margin=B - max_ps,
-        N_min=float(N.min()) if N.size else 0.0, N_max=float(N.max()) if N.size else 0.0,
-        sign_changes_per_second=rate, stop_reason=traj.stop_reason, stop_time=traj.stop_time, t_end=t_end,
-        sample_interval=sample_interval, free=free)
+        N_min=N_min, N_max=N_max, sign_changes_per_second=rate, stop_reason=traj.stop_reason,
+        stop_time=traj.stop_time, t_end=t_end, sample_interval=sample_interval, free=free,
+        loop=str(params.get("loop", "sampled")),
+        nussbaum_integral=float(nussbaum) if nussbaum is not None else float("nan"),
+        max_phase_step=phase_step, phase_resolved=free or not phase_step > RESOLVED_STEP,
+        max_growth_step=growth_step, growth_resolved=free or not growth_step > RESOLVED_STEP,
+        explicit_limit_dt=sm.get("explicit_limit_dt") if every else None, from_every_level=every)
 
 
 def _verdict(traj: Trajectory, *, free: bool, B: float, uM: float, first_breach: float | None, max_ps: float,
@@ -142,6 +187,10 @@ def _verdict(traj: Trajectory, *, free: bool, B: float, uM: float, first_breach:
         code = "non_finite"
         problems.append(f"BLOW-UP: a non-finite value appeared at t = {traj.stop_time:.6g} s; the run "
                         "stopped there")
+    elif traj.stop_reason == STOP_STIFF:
+        code = "explicit_step_refused"
+        problems.append(f"REFUSED: the sampled loop's explicit controller step is unstable at t = "
+                        f"{traj.stop_time:.6g} s; the run stopped there")
     elif traj.stop_reason == STOP_BARRIER:
         code = "constraint_violated"
         problems.append(f"CONSTRAINT VIOLATED: |p(s,t)| reached {traj.stop_value:.6g} >= B = {B:g} at "

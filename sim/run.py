@@ -11,7 +11,12 @@ parameter with a documented default, recorded in every result:
 * ``pddot_estimate`` = ``"model"``: p_tt'(s,t) in (20) from the semi-discrete model
   without d (see :mod:`sim.scheme`); ``"difference"``: causal difference of p_t'(s,t);
 * ``controller_uses_d`` = False: the model-based estimate of p_tt'(s,t) does not
-  know d (True lets it use the true d(t), which no real controller has).
+  know d (True lets it use the true d(t), which no real controller has);
+* ``loop`` = ``"continuous"``: the controller states by the L-stable ROS2 step, an
+  approximation of the continuous-time closed loop; ``"sampled"``: the digital
+  implementation at the given dt, today's explicit AB2 update, refused with
+  :class:`sim.scheme.ControllerStiffnessError` where that step is unstable
+  (:mod:`sim.controller`).
 
 The paper's Section IV supplies the rest: p(z,0) = 0.1 z, p_t(z,0) = 0,
 d(t) = 0.1 sin(2t), dz = 0.05, dt = 1e-4.
@@ -30,6 +35,7 @@ from numpy.typing import NDArray
 from stabcheck.model.params import Gains, Plant
 
 from .control import ControllerConstants, saturation
+from .controller import CTRL_SIZE, LOOPS, MONITOR_NAMES, initial_monitors
 from .grid import Grid
 from .monitors import compute_monitors
 from .scheme import (
@@ -40,6 +46,8 @@ from .scheme import (
     STATUS_BARRIER,
     STATUS_NONFINITE,
     STATUS_OK,
+    STATUS_STIFF,
+    ControllerStiffnessError,
     advance,
     advance_blocks,
     check_stability,
@@ -47,11 +55,11 @@ from .scheme import (
     model_acceleration,
     scratch_size,
 )
-from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
+from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, STOP_STIFF, Trajectory
 
 __all__ = ["Disturbance", "DistributedLoad", "simulate", "simulate_ensemble", "Ensemble",
            "SimulationError", "PADDOT_ESTIMATES", "DEFAULT_T_END", "DEFAULT_X0", "DEFAULT_UB0",
-           "paper_initial_deflection", "paper_disturbance"]
+           "paper_initial_deflection", "paper_disturbance", "DEFAULT_LOOP", "LOOP_SCHEMES"]
 
 DEFAULT_T_END = 20.0
 DEFAULT_X0 = 0.0
@@ -59,6 +67,14 @@ DEFAULT_UB0 = 0.0
 DEFAULT_DT = 1e-4
 DEFAULT_DZ = 0.05
 DEFAULT_STORE_EVERY = 10
+DEFAULT_LOOP = "continuous"
+#: what each loop's controller integrator is, recorded in every result
+LOOP_SCHEMES = {
+    "continuous": "controller states (ub, x) by ROS2 (linearly implicit Rosenbrock, L-stable, order 2) with "
+                  "the plant's measurements extrapolated linearly to t^{k+1}",
+    "sampled": "controller states (ub, x) by Adams-Bashforth 2 at the sampling step dt (explicit, order 2), "
+               "refused beyond its stability limit",
+}
 PADDOT_ESTIMATES = {"model": MODEL, "difference": DIFFERENCE}
 #: steps per compiled call; the progress callback is called between chunks
 CHUNK = 20000
@@ -156,12 +172,13 @@ class _Setup:
     src_time: NDArray[np.float64]
     stability_limit: float
     store_every: int
+    loop: int
     base_parameters: dict[str, Any] = field(default_factory=dict)
 
 
 def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t_end: float, dt: float,
              dz: float, store_every: int, controller_uses_d: bool, pddot_estimate: str,
-             source: DistributedLoad | None) -> _Setup:
+             source: DistributedLoad | None, loop: str = DEFAULT_LOOP) -> _Setup:
     pf, gf = plant.as_floats(), gains.as_floats()
     grid = Grid(pf["s"], dz)
     if not (math.isfinite(dt) and dt > 0):
@@ -173,6 +190,8 @@ def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t
     if pddot_estimate not in PADDOT_ESTIMATES:
         raise SimulationError(f"pddot_estimate = {pddot_estimate!r}: choose one of "
                               f"{', '.join(PADDOT_ESTIMATES)}")
+    if loop not in LOOPS:
+        raise SimulationError(f"loop = {loop!r}: choose one of {', '.join(LOOPS)}")
     limit = check_stability(grid, pf["m"], pf["T"], pf["M"], dt)
     n_steps = int(round(t_end / dt))
     if n_steps < 1:
@@ -204,12 +223,13 @@ def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t
         "controller_uses_d": bool(controller_uses_d),
         "pddot_estimate": pddot_estimate,
         "distributed_load": source is not None,
+        "loop": loop,
         "scheme": "leapfrog (central in z and t, central damping), lumped tip mass with half cell; "
-                  "controller states by Adams-Bashforth 2; second order",
+                  + ("no controller" if free else LOOP_SCHEMES[loop]) + "; second order",
         "stability_limit_dt": limit,
     }
     return _Setup(grid, n_steps, dt, n_steps * dt, plant_arr, consts, PADDOT_ESTIMATES[pddot_estimate],
-                  src_space, src_time, limit, int(store_every), base)
+                  src_space, src_time, limit, int(store_every), LOOPS[loop], base)
 
 
 def _initial_state(setup: _Setup, plant: Plant, *, free: bool, p0: Any, pdot0: Any, x0: float, ub0: float,
@@ -240,7 +260,10 @@ def _initial_state(setup: _Setup, plant: Plant, *, free: bool, p0: Any, pdot0: A
         f0 = setup.src_space.T @ setup.src_time[:, 0]
     a0 = model_acceleration(p, v, u0 + d0, f0, m, c, T, M, dz)
     p_prev = initial_previous_level(p, v, a0, dt)
-    ctrl = np.array([ub0, x0, 0.0, 0.0, 0.0, 0.0]) if not free else np.zeros(6)
+    ctrl = np.zeros(CTRL_SIZE)
+    if not free:
+        ctrl[0] = ub0
+        ctrl[1] = x0
     return p_prev, p, ctrl
 
 
@@ -249,18 +272,49 @@ def _stop(status: int, event_level: int, dt: float, t_end: float) -> tuple[str, 
         return STOP_BARRIER, event_level * dt
     if status == STATUS_NONFINITE:
         return STOP_NONFINITE, event_level * dt
+    if status == STATUS_STIFF:
+        return STOP_STIFF, event_level * dt
     return STOP_COMPLETED, t_end
 
 
+def step_monitors(mon: NDArray[np.float64]) -> dict[str, float | None]:
+    """The kernel's per-level monitors (:data:`sim.controller.MONITOR_NAMES`) as a JSON-ready dict.
+
+    Adds ``saturated_fraction`` = saturated levels / levels; extremes of a run without levels
+    (or of the free string's controller) are None.
+    """
+    out: dict[str, float | None] = {}
+    for name, slot in MONITOR_NAMES.items():
+        value = float(mon[slot])
+        out[name] = value if math.isfinite(value) else None
+    levels = float(mon[MONITOR_NAMES["levels"]])
+    out["saturated_fraction"] = float(mon[MONITOR_NAMES["saturated_levels"]]) / levels if levels else 0.0
+    return out
+
+
 def _trajectory(setup: _Setup, params: dict[str, Any], p_out, v_out, sig_out, step_out, count: int,
-                status: int, event_level: int, tip_now: float) -> Trajectory:
+                status: int, event_level: int, tip_now: float, mon: NDArray[np.float64],
+                u_mean: NDArray[np.float64]) -> Trajectory:
 
     reason, stop_time = _stop(status, event_level, setup.dt, setup.t_end)
     signals = {name: sig_out[:count, j].copy() for j, name in enumerate(SIGNALS)}
     return Trajectory(t=step_out[:count] * setup.dt, z=setup.grid.z, p=p_out[:count].copy(),
                       pdot=v_out[:count].copy(), signals=signals, parameters=params,
                       stop_reason=reason, stop_time=float(stop_time), grid=setup.grid,
-                      stop_value=abs(float(tip_now)) if status == STATUS_BARRIER else float("nan"))
+                      stop_value=abs(float(tip_now)) if status == STATUS_BARRIER else float("nan"),
+                      u_mean=u_mean[:count].copy(), step_monitors=step_monitors(mon))
+
+
+def _refusal(setup: _Setup, traj: Trajectory) -> ControllerStiffnessError:
+    mon = traj.step_monitors
+    limit = float(mon["explicit_limit_dt"] or 0.0)
+    rate = float(mon["explicit_limit_rate"] or float("nan"))
+    return ControllerStiffnessError(
+        f"dt = {setup.dt:g} s is beyond the stability limit of the sampled loop's explicit controller step "
+        f"(Adams-Bashforth 2 for ub, x) at t = {traj.stop_time:.6g} s: the closed loop's stiffest controller rate "
+        f"there is |lambda| = {rate:.4g} 1/s, which needs dt < {limit:.4g} s (about 1/|lambda| on the negative "
+        f"real axis); choose --dt below {limit:.3g}, or --loop continuous (the L-stable controller integrator)",
+        dt=setup.dt, limit=limit, rate=rate, time=traj.stop_time)
 
 
 def _describe_initial(p0: Any, pdot0: Any) -> dict[str, str]:
@@ -278,8 +332,12 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
              x0: float = DEFAULT_X0, ub0: float = DEFAULT_UB0, t_end: float = DEFAULT_T_END,
              dt: float = DEFAULT_DT, dz: float = DEFAULT_DZ, store_every: int = DEFAULT_STORE_EVERY,
              controller_uses_d: bool = False, pddot_estimate: str = "model",
-             source: DistributedLoad | None = None, progress: Progress | None = None) -> Trajectory:
+             source: DistributedLoad | None = None, progress: Progress | None = None,
+             loop: str = DEFAULT_LOOP) -> Trajectory:
     """Simulate the string (1)-(3) with input (4) under the control law, or free (u = 0).
+
+    The one place where the loop's controller integrator is chosen (``loop``); the string
+    scheme is the same for every loop.
 
     Parameters
     ----------
@@ -310,13 +368,19 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
         optional distributed load f(z,t) (:class:`DistributedLoad`), for manufactured solutions.
     progress
         called with the completed fraction (0..1] between compiled chunks.
+    loop
+        ``"continuous"`` (default): the controller states (ub, x) by the L-stable ROS2 step, for
+        what the continuous-time closed loop does; ``"sampled"``: the digital implementation at
+        this dt (explicit AB2), refused with :class:`sim.scheme.ControllerStiffnessError` (giving
+        the dt it needs) where its step is unstable.  See :mod:`sim.controller`.
 
     Returns a :class:`sim.trajectory.Trajectory`; a run that leaves the barrier's domain
     (|p(s,t)| >= B) or produces non-finite values stops there and says so in ``stop_reason``.
+    Its ``step_monitors`` are accumulated at every level, whatever ``store_every``.
     """
     setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
                      store_every=store_every, controller_uses_d=controller_uses_d,
-                     pddot_estimate=pddot_estimate, source=source)
+                     pddot_estimate=pddot_estimate, source=source, loop=loop)
     disturbance = paper_disturbance(float(plant.D)) if disturbance is None else disturbance
     t_levels = np.arange(setup.n_steps + 1) * setup.dt
     d_arr = disturbance.sample(t_levels)
@@ -334,6 +398,8 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
     step_out = np.zeros(n_rec, dtype=np.int64)
     counters = np.array([0, -1, -1], dtype=np.int64)
     scratch = np.zeros(scratch_size(n))
+    mon = initial_monitors()
+    u_mean = np.zeros(n_rec)
     total_levels = setup.n_steps + 1
     status = STATUS_OK
     k = 0
@@ -342,14 +408,17 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
         status = advance(p_prev, p_curr, ctrl, k, k_stop, k_stop == total_levels, setup.plant_arr,
                          setup.consts.as_array(), free, setup.pddot_mode, controller_uses_d, d_arr,
                          setup.src_space, setup.src_time, setup.store_every, p_out, v_out, sig_out,
-                         step_out, counters, scratch)
+                         step_out, counters, scratch, setup.loop, mon, u_mean)
         k = k_stop
         if progress is not None:
             progress(k / total_levels)
         if status != STATUS_OK:
             break
-    return _trajectory(setup, params, p_out, v_out, sig_out, step_out, int(counters[0]), status,
-                       int(counters[1]), float(p_curr[-1]))
+    traj = _trajectory(setup, params, p_out, v_out, sig_out, step_out, int(counters[0]), status,
+                       int(counters[1]), float(p_curr[-1]), mon, u_mean)
+    if status == STATUS_STIFF:
+        raise _refusal(setup, traj)
+    return traj
 
 
 @dataclass(frozen=True, eq=False)
@@ -377,7 +446,7 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
                       free: bool = False, omega_x: float | None = None, t_end: float = DEFAULT_T_END,
                       dt: float = DEFAULT_DT, dz: float = DEFAULT_DZ, store_every: int = 1000,
                       controller_uses_d: bool = False, pddot_estimate: str = "model",
-                      progress: Progress | None = None) -> Ensemble:
+                      progress: Progress | None = None, loop: str = DEFAULT_LOOP) -> Ensemble:
     """Advance many initial conditions of one design at once (compiled, threads over runs).
 
     Parameters
@@ -387,8 +456,9 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
     pdot0s, disturbances, x0s, ub0s
         initial velocities, :class:`Disturbance` objects, x(0) and ub(0): one value for all runs
         or one per run (defaults as :func:`simulate`).
-    free, omega_x, t_end, dt, dz, controller_uses_d, pddot_estimate, progress
-        as :func:`simulate`.
+    free, omega_x, t_end, dt, dz, controller_uses_d, pddot_estimate, progress, loop
+        as :func:`simulate`; a sampled run beyond its explicit step's limit stops there with
+        ``stop_reason`` ``"explicit_step_refused"`` (a single run raises instead).
     store_every
         store every k-th level (default 1000, every 0.1 s at dt = 1e-4, to bound memory).
 
@@ -399,7 +469,7 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
 
     setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
                      store_every=store_every, controller_uses_d=controller_uses_d,
-                     pddot_estimate=pddot_estimate, source=None)
+                     pddot_estimate=pddot_estimate, source=None, loop=loop)
     runs = len(p0s)
     if runs < 1:
         raise SimulationError("simulate_ensemble needs at least one initial condition")
@@ -421,7 +491,7 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
     d_arr = np.zeros((runs, setup.n_steps + 1))
     p_prev = np.zeros((runs, n + 1))
     p_curr = np.zeros((runs, n + 1))
-    ctrl = np.zeros((runs, 6))
+    ctrl = np.zeros((runs, CTRL_SIZE))
     params_list = []
     default_dist = paper_disturbance(float(plant.D))
     for j in range(runs):
@@ -450,7 +520,9 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
     status[:runs] = STATUS_OK
     stop_value = np.full(slots, np.nan)
     levels = np.zeros((blocks, 3, n + 1, per))
-    ctrl_b = np.zeros((slots, 6))
+    ctrl_b = np.zeros((slots, CTRL_SIZE))
+    mon = np.tile(initial_monitors(), (slots, 1))
+    u_mean = np.zeros((slots, n_rec))
     ctrl_b[:runs] = ctrl
     d_b = np.zeros((slots, d_arr.shape[1]))
     d_b[:runs] = d_arr
@@ -474,7 +546,8 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
         advance_blocks(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
                        k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
                        controller_uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out),
-                       blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value))
+                       blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value), setup.loop,
+                       blocked(mon), blocked(u_mean))
         k = k_stop
         if progress is not None:
             progress(k / total_levels)
@@ -482,4 +555,5 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
             break
     return Ensemble(tuple(
         _trajectory(setup, params_list[j], p_out[j], v_out[j], sig_out[j], step_out[j], int(counters[j, 0]),
-                    int(status[j]), int(counters[j, 1]), float(stop_value[j])) for j in range(runs)))
+                    int(status[j]), int(counters[j, 1]), float(stop_value[j]), mon[j], u_mean[j])
+        for j in range(runs)))

@@ -57,18 +57,28 @@ as the benchmark baseline.
 from __future__ import annotations
 
 import math
+import types
 from typing import Any
 
 import numpy as np
 from numba import njit, prange
+from numba.core.registry import CPUDispatcher as Dispatcher
 from numpy.typing import NDArray
 from scipy.linalg import eigvalsh_tridiagonal
 
-from .control import CONTROL_OUTPUTS, control_law, control_law_given_u
+from .control import CONTROL_OUTPUTS, control_law_given_u
+from .controller import (
+    LOOP_SAMPLED,
+    MON_UCOUNT,
+    MON_USUM,
+    advance_controller,
+    initial_monitors,
+    monitor_level,
+)
 from .grid import Grid
 
-__all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STATUS_NONFINITE",
-           "stability_limit", "StabilityError", "advance", "advance_block", "advance_blocks", "run_numpy_reference",
+__all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STATUS_NONFINITE", "STATUS_STIFF",
+           "stability_limit", "StabilityError", "ControllerStiffnessError", "advance", "advance_block", "advance_blocks", "run_numpy_reference",
            "semi_discrete_matrices"]
 
 #: Scalar signals recorded at every stored instant, in column order.
@@ -82,10 +92,27 @@ DIFFERENCE = 1
 STATUS_OK = 0
 STATUS_BARRIER = 1
 STATUS_NONFINITE = 2
+#: the sampled loop's explicit controller step is beyond its stability limit (:mod:`sim.controller`)
+STATUS_STIFF = 4
 
 
 class StabilityError(ValueError):
     """The time step is at or above the explicit scheme's stability limit."""
+
+
+class ControllerStiffnessError(StabilityError):
+    """The sampled loop's explicit controller step (AB2) is beyond its stability limit.
+
+    ``limit`` is the largest dt at which the step is stable for the stiffest rate met,
+    ``rate`` that rate's modulus [1/s], ``time`` where it was met [s], ``dt`` the step tried.
+    """
+
+    def __init__(self, message: str, *, dt: float, limit: float, rate: float, time: float) -> None:
+        super().__init__(message)
+        self.dt = dt
+        self.limit = limit
+        self.rate = rate
+        self.time = time
 
 
 def semi_discrete_matrices(grid: Grid, m: float, c: float, T: float, M: float
@@ -179,18 +206,26 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             src_time: NDArray[np.float64], store_every: int,
             p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
             step_out: NDArray[np.int64], counters: NDArray[np.int64],
-            scratch: NDArray[np.float64]) -> int:  # pragma: no cover - compiled
+            scratch: NDArray[np.float64], loop: int, mon: NDArray[np.float64],
+            u_mean_out: NDArray[np.float64]) -> int:  # pragma: no cover - compiled
     """Advance one trajectory over the levels k = k_start .. k_stop - 1.
 
     State (mutated in place): ``p_prev`` = p^{k-1}, ``p_curr`` = p^k, ``ctrl`` =
-    [ub, x, ub'_prev, x'_prev, p_t'(s)_prev, have_prev].  ``plant`` = [m, c, T, M, dz, dt].
+    [ub, x, ub'_prev, x'_prev, p_t'(s)_prev, have_prev, the five measurements at t^{k-1}]
+    (:data:`sim.controller.CTRL_SIZE`), advanced by the ``loop``'s integrator
+    (:func:`sim.controller.advance_controller`).  ``plant`` = [m, c, T, M, dz, dt].
+    ``mon`` accumulates the monitors of every level (:func:`sim.controller.monitor_level`);
+    ``u_mean_out[r]`` is the mean of u over the levels since the previous stored one, up to
+    and including the level of row r (the exact interval mean of the applied, piecewise
+    constant input).
     Each level's record (p^k, v^k, SIGNALS) is written to row counters[0] of the
     outputs when k is a multiple of ``store_every``; a run that stops, and the
     last level when ``final``, always leaves its last good record stored.
     counters = [records stored, event level, last stored level].  ``scratch``
     (:func:`scratch_size`) carries the previous level's velocity and record between calls.
     Returns STATUS_OK, STATUS_BARRIER (|p(s,t^k)| >= B: the control law is
-    undefined there) or STATUS_NONFINITE (record k not finite).
+    undefined there), STATUS_NONFINITE (record k not finite) or STATUS_STIFF (the sampled
+    loop's explicit step is beyond its limit at level k; nothing of level k is recorded).
     """
     m = plant[0]
     c = plant[1]
@@ -205,6 +240,8 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
      a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
     src_coef = dt2 * inv_int
     has_src = src_space.shape[0] > 0
+    # d p_tt'(s,t) / du of the model-based estimate: (3/(2 dz)) / (M + m dz/2)
+    beta_model = 3.0 * inv_2dz * inv_mass_tip
     # work buffers: three rotating levels, two velocity and two record buffers
     w0 = scratch[0:n + 1]
     w1 = scratch[n + 1:2 * n + 2]
@@ -281,24 +318,22 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
         wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) * inv_2dz
         if pddot_mode == DIFFERENCE and ctrl[5] > 0.5:
             wdd = (wd - ctrl[4]) / dt
+            beta = 0.0
         else:
             wdd = wdd_model
+            beta = beta_model
         rec[0] = y1
         rec[1] = y2
         rec[2] = w
         rec[3] = wd
         rec[4] = wdd
         rec[5] = dk
-        ubdot = 0.0
-        xdot = 0.0
         if not free:
             rec[6] = ub
             rec[7] = x
             out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u, consts)
             for j in range(len(out)):
                 rec[8 + j] = out[j]
-            ubdot = out[14]
-            xdot = out[15]
         finite = math.isfinite(total)
         for j in range(N_SIGNALS):
             if not math.isfinite(rec[j]):
@@ -307,6 +342,13 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             status = STATUS_NONFINITE
             counters[1] = k
             break
+        if not free:
+            if not advance_controller(ctrl, mon, out, (y1, y2, w, wd, wdd - beta * u), beta, dt, k * dt, k,
+                                      consts, loop, wd):
+                status = STATUS_STIFF
+                counters[1] = k
+                break
+        monitor_level(mon, y1, u, ub, x, rec[20], rec[18], rec[23], dt, uM, B, consts[7], free)
         if countdown == 0:
             countdown = store_every - 1
             r = counters[0]
@@ -315,6 +357,9 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
                 v_out[r, i] = v[i]
             for j in range(N_SIGNALS):
                 sig_out[r, j] = rec[j]
+            u_mean_out[r] = mon[MON_USUM] / mon[MON_UCOUNT]
+            mon[MON_USUM] = 0.0
+            mon[MON_UCOUNT] = 0.0
             step_out[r] = k
             counters[0] = r + 1
             counters[2] = k
@@ -323,18 +368,6 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             countdown -= 1
             prev_stored = False
         have_prev_rec = True
-        # controller states: Adams-Bashforth 2 (Euler on the first step)
-        if not free:
-            if ctrl[5] > 0.5:
-                ctrl[0] = ub + dt * (1.5 * ubdot - 0.5 * ctrl[2])
-                ctrl[1] = x + dt * (1.5 * xdot - 0.5 * ctrl[3])
-            else:
-                ctrl[0] = ub + dt * ubdot
-                ctrl[1] = x + dt * xdot
-            ctrl[2] = ubdot
-            ctrl[3] = xdot
-            ctrl[4] = wd
-            ctrl[5] = 1.0
         # rotate: (p^{k-1}, p^k, p^{k+1}) <- (p^k, p^{k+1}, p^{k-1}); v and record buffers swap
         tmp = pm
         pm = pc
@@ -355,6 +388,9 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             v_out[r, i] = v_prev[i]
         for j in range(N_SIGNALS):
             sig_out[r, j] = rec_prev[j]
+        u_mean_out[r] = mon[MON_USUM] / mon[MON_UCOUNT]
+        mon[MON_USUM] = 0.0
+        mon[MON_UCOUNT] = 0.0
         last = counters[1] - 1 if status != STATUS_OK else k_stop - 1
         step_out[r] = last
         counters[0] = r + 1
@@ -374,8 +410,12 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
 @njit(cache=True)
 def _store_record(p_src: NDArray[np.float64], v_src: NDArray[np.float64], rec_src: NDArray[np.float64], j: int,
                   level: int, p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
-                  step_out: NDArray[np.int64], counters: NDArray[np.int64]) -> None:  # pragma: no cover
+                  step_out: NDArray[np.int64], counters: NDArray[np.int64], mon: NDArray[np.float64],
+                  u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
     r = counters[j, 0]
+    u_mean_out[j, r] = mon[j, MON_USUM] / mon[j, MON_UCOUNT]
+    mon[j, MON_USUM] = 0.0
+    mon[j, MON_UCOUNT] = 0.0
     for i in range(p_src.shape[0]):
         p_out[j, r, i] = p_src[i, j]
         v_out[j, r, i] = v_src[i, j]
@@ -392,7 +432,8 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                   plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
                   uses_d: bool, d_arr: NDArray[np.float64], store_every: int, p_out: NDArray[np.float64],
                   v_out: NDArray[np.float64], sig_out: NDArray[np.float64], step_out: NDArray[np.int64],
-                  counters: NDArray[np.int64], stop_value: NDArray[np.float64]) -> None:  # pragma: no cover
+                  counters: NDArray[np.int64], stop_value: NDArray[np.float64], loop: int, mon: NDArray[np.float64],
+                  u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
     """:func:`advance` for a block of K trajectories stored side by side (no distributed load).
 
     The levels are ``W[rot[0]]`` = p^{k-1}, ``W[rot[1]]`` = p^k (each (n+1, K), trajectories on
@@ -414,6 +455,7 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
     K = W.shape[2]
     (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
      a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
+    beta_model = 3.0 * inv_2dz * inv_mass_tip
     ia = rot[0]
     ib = rot[1]
     ic = rot[2]
@@ -448,7 +490,7 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                 counters[j, 1] = k
                 stop_value[j] = abs(pc[n, j])
                 if have_prev[j] and not prev_stored[j]:
-                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters)
+                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
                 continue
             active += 1
             u[j] = 0.0 if free else uM * math.tanh(ctrl[j, 0] / uM)
@@ -492,16 +534,16 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
             wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) * inv_2dz
             if pddot_mode == DIFFERENCE and ctrl[j, 5] > 0.5:
                 wdd = (wd - ctrl[j, 4]) / dt
+                beta = 0.0
             else:
                 wdd = wdd_model
+                beta = beta_model
             rec[j, 0] = y1
             rec[j, 1] = y2
             rec[j, 2] = w
             rec[j, 3] = wd
             rec[j, 4] = wdd
             rec[j, 5] = dk
-            ubdot = 0.0
-            xdot = 0.0
             ub = ctrl[j, 0]
             x = ctrl[j, 1]
             if not free:
@@ -510,8 +552,6 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                 out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u[j], consts)
                 for g in range(len(out)):
                     rec[j, 8 + g] = out[g]
-                ubdot = out[14]
-                xdot = out[15]
             finite = math.isfinite(total[j])
             for g in range(N_SIGNALS):
                 if not math.isfinite(rec[j, g]):
@@ -520,25 +560,24 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                 status[j] = STATUS_NONFINITE
                 counters[j, 1] = k
                 if have_prev[j] and not prev_stored[j]:
-                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters)
+                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
                 continue
+            if not free:
+                if not advance_controller(ctrl[j], mon[j], out, (y1, y2, w, wd, wdd - beta * u[j]), beta, dt,
+                                          k * dt, k, consts, loop, wd):
+                    status[j] = STATUS_STIFF
+                    counters[j, 1] = k
+                    if have_prev[j] and not prev_stored[j]:
+                        _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon,
+                                      u_mean_out)
+                    continue
+            monitor_level(mon[j], y1, u[j], ub, x, rec[j, 20], rec[j, 18], rec[j, 23], dt, uM, B, consts[7], free)
             if store_now:
-                _store_record(pc, v, rec, j, k, p_out, v_out, sig_out, step_out, counters)
+                _store_record(pc, v, rec, j, k, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
                 prev_stored[j] = True
             else:
                 prev_stored[j] = False
             have_prev[j] = True
-            if not free:
-                if ctrl[j, 5] > 0.5:
-                    ctrl[j, 0] = ub + dt * (1.5 * ubdot - 0.5 * ctrl[j, 2])
-                    ctrl[j, 1] = x + dt * (1.5 * xdot - 0.5 * ctrl[j, 3])
-                else:
-                    ctrl[j, 0] = ub + dt * ubdot
-                    ctrl[j, 1] = x + dt * xdot
-                ctrl[j, 2] = ubdot
-                ctrl[j, 3] = xdot
-                ctrl[j, 4] = wd
-                ctrl[j, 5] = 1.0
         if store_now:
             countdown = store_every - 1
         else:
@@ -551,7 +590,8 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
     if final:
         for j in range(K):
             if status[j] == STATUS_OK and have_prev[j] and not prev_stored[j]:
-                _store_record(W[ia], V[iv], REC[iv], j, k_stop - 1, p_out, v_out, sig_out, step_out, counters)
+                _store_record(W[ia], V[iv], REC[iv], j, k_stop - 1, p_out, v_out, sig_out, step_out, counters,
+                               mon, u_mean_out)
     rot[0] = ia
     rot[1] = ib
     rot[2] = ic
@@ -564,12 +604,13 @@ def advance_blocks(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[
                    plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
                    uses_d: bool, d_arr: NDArray[np.float64], store_every: int, p_out: NDArray[np.float64],
                    v_out: NDArray[np.float64], sig_out: NDArray[np.float64], step_out: NDArray[np.int64],
-                   counters: NDArray[np.int64], stop_value: NDArray[np.float64]) -> None:  # pragma: no cover
+                   counters: NDArray[np.int64], stop_value: NDArray[np.float64], loop: int, mon: NDArray[np.float64],
+                   u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
     """:func:`advance_block` over the blocks (first axis of every argument but the shared ones), in threads."""
     for b in prange(W.shape[0]):
         advance_block(W[b], V[b], REC[b], rot[b], ctrl[b], status[b], k_start, k_stop, final, plant, consts, free,
                       pddot_mode, uses_d, d_arr[b], store_every, p_out[b], v_out[b], sig_out[b], step_out[b],
-                      counters[b], stop_value[b])
+                      counters[b], stop_value[b], loop, mon[b], u_mean_out[b])
 
 
 def scratch_size(n: int) -> int:
@@ -599,24 +640,51 @@ def model_acceleration(p: NDArray[np.float64], v: NDArray[np.float64], force_tip
     return a
 
 
+def pure_python(func: Any, _memo: dict[int, Any] | None = None) -> Any:
+    """The plain-Python version of a numba-compiled function: its ``py_func`` with every compiled
+    function it calls (through its module's globals) replaced, recursively, by theirs.
+
+    No compiled code runs inside the result; it is the benchmark's baseline and the
+    cross-check of the kernels.
+    """
+    memo: dict[int, Any] = {} if _memo is None else _memo
+    if id(func) in memo:
+        return memo[id(func)]
+    base = func.py_func
+    namespace = dict(base.__globals__)
+    result = types.FunctionType(base.__code__, namespace, base.__name__, base.__defaults__, base.__closure__)
+    memo[id(func)] = result
+    for name, value in base.__globals__.items():
+        if isinstance(value, Dispatcher):
+            namespace[name] = pure_python(value, memo)
+    return result
+
+
 def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64],
                         ctrl: NDArray[np.float64], n_levels: int, plant: NDArray[np.float64],
                         consts: NDArray[np.float64], free: bool, pddot_mode: int, uses_d: bool,
-                        d_arr: NDArray[np.float64]) -> dict[str, Any]:
-    """The same scheme as a straightforward per-step numpy loop (no compilation).
+                        d_arr: NDArray[np.float64], loop: int = LOOP_SAMPLED) -> dict[str, Any]:
+    """The same scheme as a straightforward per-step numpy loop (no compiled code anywhere).
 
-    Runs levels 0 .. n_levels - 1 from p^{-1}, p^0 and stores every level.  No
-    distributed load and no stopping rule other than the barrier check: this is the
-    cross-check of :func:`advance` and the benchmark's baseline.
+    Runs levels 0 .. n_levels - 1 from p^{-1}, p^0 and stores every level.  The string update
+    is one vectorised numpy expression per step; the control law, the controller integrator of
+    ``loop`` and the monitors are the kernels' own functions run as plain Python
+    (:func:`pure_python`).  No distributed load and no stopping rule other than the barrier
+    check and the sampled loop's stiffness refusal: this is the cross-check of :func:`advance`
+    and the benchmark's baseline.  Returns the stored arrays and the monitors (``mon``).
     """
     m, c, T, M, dz, dt = (float(q) for q in plant)
-    B, uM = consts[6], consts[5]
-    law = control_law.py_func
+    B, uM = float(consts[6]), float(consts[5])
+    law = pure_python(control_law_given_u)
+    step_controller = pure_python(advance_controller)
+    monitor = pure_python(monitor_level)
     p_prev = p_prev.copy()
     p_curr = p_curr.copy()
-    ub, x, ubdot_prev, xdot_prev, wd_prev, have_prev = (float(q) for q in ctrl)
+    ctrl = ctrl.astype(np.float64).copy()
+    mon = initial_monitors()
     mass_tip = M + 0.5 * m * dz
     damp_tip = 0.5 * c * dz
+    beta_model = 3.0 / (2.0 * dz * mass_tip)
     records = np.zeros((n_levels, N_SIGNALS))
     ps = np.zeros((n_levels, p_curr.size))
     vs = np.zeros((n_levels, p_curr.size))
@@ -624,6 +692,7 @@ def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64]
         if not free and not abs(p_curr[-1]) < B:
             records, ps, vs = records[:k], ps[:k], vs[:k]
             break
+        ub, x = float(ctrl[0]), float(ctrl[1])
         u = 0.0 if free else uM * math.tanh(ub / uM)
         p_next = np.zeros_like(p_curr)
         lap = (p_curr[2:] - 2.0 * p_curr[1:-1] + p_curr[:-2]) / dz**2
@@ -639,22 +708,23 @@ def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64]
         a = model_acceleration(p_curr[-4:] if p_curr.size > 3 else p_curr, v[-4:], u + (d_arr[k] if uses_d else 0.0),
                                None, m, c, T, M, dz)
         wdd = (3.0 * a[-1] - 4.0 * a[-2] + a[-3]) / (2.0 * dz)
-        if pddot_mode == DIFFERENCE and have_prev:
-            wdd = (wd - wd_prev) / dt
+        beta = beta_model
+        if pddot_mode == DIFFERENCE and ctrl[5] > 0.5:
+            wdd = (wd - ctrl[4]) / dt
+            beta = 0.0
         rec = np.zeros(N_SIGNALS)
         rec[:6] = (p_curr[-1], v[-1], w, wd, wdd, d_arr[k])
         if not free:
             rec[6:8] = (ub, x)
-            out = law(p_curr[-1], v[-1], w, wd, wdd, ub, x, consts)
+            out = law(p_curr[-1], v[-1], w, wd, wdd, ub, x, u, consts)
             rec[8:] = out
-            ubdot, xdot = out[14], out[15]
-            if have_prev:
-                ub, x = ub + dt * (1.5 * ubdot - 0.5 * ubdot_prev), x + dt * (1.5 * xdot - 0.5 * xdot_prev)
-            else:
-                ub, x = ub + dt * ubdot, x + dt * xdot
-            ubdot_prev, xdot_prev, wd_prev, have_prev = ubdot, xdot, wd, 1.0
+            if not step_controller(ctrl, mon, out, (p_curr[-1], v[-1], w, wd, wdd - beta * u), beta, dt, k * dt, k,
+                                   consts, loop, wd):
+                records, ps, vs = records[:k], ps[:k], vs[:k]
+                break
+        monitor(mon, p_curr[-1], u, ub, x, rec[20], rec[18], rec[23], dt, uM, B, float(consts[7]), free)
         records[k] = rec
         ps[k] = p_curr
         vs[k] = v
         p_prev, p_curr = p_curr, p_next
-    return {"signals": records, "p": ps, "pdot": vs}
+    return {"signals": records, "p": ps, "pdot": vs, "mon": mon}

@@ -14,11 +14,13 @@ from numpy.typing import NDArray
 from .grid import Grid
 from .scheme import SIGNALS
 
-__all__ = ["Trajectory", "NPZ_SIGNALS", "STOP_COMPLETED", "STOP_BARRIER", "STOP_NONFINITE"]
+__all__ = ["Trajectory", "NPZ_SIGNALS", "STOP_COMPLETED", "STOP_BARRIER", "STOP_NONFINITE", "STOP_STIFF"]
 
 STOP_COMPLETED = "completed"
 STOP_BARRIER = "left_barrier_domain"
 STOP_NONFINITE = "non_finite"
+#: the sampled loop's explicit controller step was beyond its limit (ensemble runs; single runs raise)
+STOP_STIFF = "explicit_step_refused"
 
 #: Signals saved to ``.npz`` under their own names (all of :data:`sim.scheme.SIGNALS`).
 NPZ_SIGNALS = SIGNALS
@@ -65,6 +67,15 @@ class Trajectory:
         arrays end at the last good instant before the stop and are always finite.
     ``stop_value``
         |p(s,t)| at ``stop_time`` for a run that left the barrier's domain (else NaN).
+    ``u_mean`` (K,)
+        the exact mean of the applied (piecewise constant) input over each stored interval:
+        row r averages u over the levels after row r-1's, up to and including row r's.  With
+        ``store_every = 1`` it equals ``u``.  In ``.npz`` files it is the array ``u`` (and the
+        sampled value uo(ub(t)) of ``signals["u"]`` is ``u_sample``).
+    ``step_monitors``
+        reductions accumulated at every time level of the run, whatever was stored
+        (:data:`sim.controller.MONITOR_NAMES`, plus ``saturated_fraction``): the monitors'
+        source of truth.
     """
 
     t: NDArray[np.float64]
@@ -77,6 +88,8 @@ class Trajectory:
     stop_time: float
     grid: Grid = field(repr=False)
     stop_value: float = float("nan")
+    u_mean: NDArray[np.float64] | None = None
+    step_monitors: dict[str, Any] = field(default_factory=dict)
 
     def __getattr__(self, name: str) -> NDArray[np.float64]:
         signals = self.__dict__.get("signals")
@@ -107,6 +120,7 @@ class Trajectory:
             "stop_value": self.stop_value if math.isfinite(self.stop_value) else None,
             "stored_instants": int(self.t.size),
             "nodes": int(self.z.size),
+            "step_monitors": self.step_monitors,
         }
         if include_arrays:
             out["arrays"] = {name: arr.tolist() for name, arr in self._arrays().items()}
@@ -119,13 +133,19 @@ class Trajectory:
 
     def save_npz(self, path: str | Path) -> Path:
         """Save to a compressed ``.npz``: ``t``, ``z``, ``p`` (len(t) x len(z)), ``pdot``, every
-        signal under its name (``u``, ``ub``, ``x``, ``v1``, ..., ``d``), and ``metadata``, a JSON
-        string with the parameters, the stop reason and the stop time."""
+        signal under its name (``ub``, ``x``, ``v1``, ..., ``d``), ``u`` = the interval mean of the
+        applied input (``u_mean``), ``u_sample`` = uo(ub) at the stored instants, and ``metadata``,
+        a JSON string with the parameters (including the ``loop``), the stop reason and time and
+        the step monitors."""
         path = Path(path)
         meta = {"parameters": self.parameters, "stop_reason": self.stop_reason,
                 "stop_time": self.stop_time, "stop_value": self.stop_value if math.isfinite(self.stop_value) else None,
-                "signals": list(self.signals)}
+                "signals": list(self.signals), "step_monitors": self.step_monitors,
+                "loop": self.parameters.get("loop")}
         arrays: dict[str, Any] = dict(self._arrays())
+        if "u" in self.signals:
+            arrays["u_sample"] = self.signals["u"]
+            arrays["u"] = self.signals["u"] if self.u_mean is None else self.u_mean
         arrays["metadata"] = np.array(json.dumps(meta))
         np.savez_compressed(path, **arrays)
         return path if path.suffix == ".npz" else path.with_suffix(path.suffix + ".npz")
@@ -136,10 +156,15 @@ class Trajectory:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["metadata"]))
             signals = {name: np.array(data[name]) for name in meta["signals"]}
+            u_mean = None
+            if "u_sample" in data.files:
+                u_mean = np.array(data["u"])
+                signals["u"] = np.array(data["u_sample"])
             z = np.array(data["z"])
             params = meta["parameters"]
             return cls(t=np.array(data["t"]), z=z, p=np.array(data["p"]), pdot=np.array(data["pdot"]),
                        signals=signals, parameters=params, stop_reason=meta["stop_reason"],
                        stop_time=float(meta["stop_time"]),
                        stop_value=float("nan") if meta.get("stop_value") is None else float(meta["stop_value"]),
+                       u_mean=u_mean, step_monitors=meta.get("step_monitors", {}),
                        grid=Grid(float(params["plant"]["s"]["float"]), float(params["dz"])))

@@ -11,6 +11,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import sim
+from sim.controller import LOOP_SAMPLED, LOOPS, MONITOR_NAMES
 from sim.monitors import JSON_KEYS, compute_monitors
 from sim.run import _initial_state, _prepare
 from sim.scheme import SIGNALS, run_numpy_reference
@@ -114,10 +115,20 @@ def test_extra_arrays_are_consistent_with_the_law() -> None:
     np.testing.assert_allclose(tr.u, 0.25 * np.tanh(tr.ub / 0.25))
     np.testing.assert_allclose(tr.d, 0.1 * np.sin(2 * tr.t), atol=1e-15)
     np.testing.assert_allclose(tr.pdot[:, -1], tr.pdot_s)
-    # the state x follows its own rate (25): AB2 integration of the recorded xdot
-    ab2 = tr.x[0] + np.concatenate([[0.0], 1e-4 * tr.xdot[:1],
-                                    1e-4 * (1.5 * tr.xdot[1:-1] - 0.5 * tr.xdot[:-2])]).cumsum()
-    np.testing.assert_allclose(tr.x, ab2, rtol=1e-9, atol=1e-9 * np.abs(tr.x).max())
+    np.testing.assert_array_equal(tr.u_mean, tr.u)          # every level stored: the interval mean is u
+    assert tr.parameters["loop"] == "continuous"
+
+
+def test_sampled_loop_is_adams_bashforth_2_of_the_recorded_rates() -> None:
+    """In the sampled loop x follows its own rate (25) by AB2 (Euler on the first step)."""
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.3, store_every=1, loop="sampled", omega_x=1e-6,
+                      p0=lambda z: 0.001 * z)
+    assert tr.parameters["loop"] == "sampled" and "Adams-Bashforth" in tr.parameters["scheme"]
+    for state, rate in (("x", "xdot"), ("ub", "ubdot")):
+        values, rates = tr.signals[state], tr.signals[rate]
+        ab2 = values[0] + np.concatenate([[0.0], 1e-4 * rates[:1],
+                                          1e-4 * (1.5 * rates[1:-1] - 0.5 * rates[:-2])]).cumsum()
+        np.testing.assert_allclose(values, ab2, rtol=1e-9, atol=1e-9 * np.abs(values).max())
 
 
 def test_grid_quadratures() -> None:
@@ -181,12 +192,19 @@ def test_monitor_json_keys_and_values() -> None:
 
 
 def test_monitors_count_sign_changes_and_saturation() -> None:
+    """At store_every = 1 the kernel's monitors are the same reductions of the stored levels."""
     tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=0.5, store_every=1)
     u = tr.u
     mon = compute_monitors(tr)
     signs = np.sign(u[u != 0])
+    assert mon.from_every_level and tr.step_monitors["levels"] == u.size
     assert mon.u_sign_changes == int(np.sum(signs[1:] != signs[:-1]))
-    assert mon.saturated_fraction == pytest.approx(np.mean(np.abs(u[:-1]) > 0.99 * 0.25), abs=1e-9)
+    assert mon.saturated_fraction == np.mean(np.abs(u) >= 0.99 * 0.25)
+    assert mon.max_abs_ub == np.abs(tr.ub).max() and (mon.x_min, mon.x_max) == (tr.x.min(), tr.x.max())
+    assert mon.barrier_margin == 0.12 - np.abs(tr.p_s).max()
+    assert mon.max_phase_step == pytest.approx(np.abs(tr.xdot).max() * 1e-4, rel=1e-15)
+    g = (tr.eta * tr.N - 1.0) * tr.xdot / float(PAPER_GAINS.omega_x)
+    assert mon.nussbaum_integral == pytest.approx(np.sum(0.5 * 1e-4 * (g[1:] + g[:-1])), rel=1e-12)
 
 
 # ---------------------------------------------------------------- compiled vs numpy, ensembles
@@ -197,16 +215,24 @@ def _reference(free: bool, t_end: float, **kwargs):
     p_prev, p_curr, ctrl = _initial_state(setup, PAPER_PLANT, free=free, p0=kwargs.get("p0"), pdot0=None,
                                           x0=kwargs.get("x0", 0.0), ub0=0.0, d0=0.0, uses_d=False)
     return run_numpy_reference(p_prev, p_curr, ctrl, setup.n_steps + 1, setup.plant_arr, setup.consts.as_array(),
-                               free, 0, False, d)
+                               free, 0, False, d, kwargs.get("loop", LOOP_SAMPLED))
 
 
-@pytest.mark.parametrize("free", [True, False])
-def test_compiled_kernel_equals_numpy_loop(free: bool) -> None:
-    """Two implementations of the scheme: free string for 1 s; a tame closed loop (omega_x = 1e-6,
-    p(z,0) = 0.001 z, far from the barrier) for 1 s."""
+@pytest.mark.parametrize(("free", "loop"), [(True, "continuous"), (False, "continuous"), (False, "sampled")])
+def test_compiled_kernel_equals_numpy_loop(free: bool, loop: str) -> None:
+    """Two implementations of the scheme (the numpy loop runs no compiled code): free string for
+    1 s; a tame closed loop (omega_x = 1e-6, p(z,0) = 0.001 z, far from the barrier) for 1 s, in
+    both loops."""
     kwargs = {} if free else {"omega_x": 1e-6, "p0": lambda z: 0.001 * z}
-    ref = _reference(free, 1.0, **kwargs)
-    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=free, t_end=1.0, store_every=1, **kwargs)
+    ref = _reference(free, 1.0, loop=LOOPS[loop], **kwargs)
+    tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, free=free, t_end=1.0, store_every=1, loop=loop, **kwargs)
+    for name, slot in MONITOR_NAMES.items():
+        want = ref["mon"][slot]
+        have = tr.step_monitors[name]
+        if math.isfinite(want):
+            assert have == pytest.approx(want, rel=1e-6, abs=1e-12), name
+        else:
+            assert have is None, name
     # round-off differences (operation order) grow like k^2 in the leapfrog: measured 6e-11 after 1e4 steps
     np.testing.assert_allclose(tr.p, ref["p"], rtol=0, atol=1e-8 * np.abs(ref["p"]).max())
     for j, name in enumerate(SIGNALS):
