@@ -30,9 +30,9 @@ from .run import (  # noqa: E402
                   simulate,
                   simulate_ensemble,
 )
-from .scheme import StabilityError, stability_limit  # noqa: E402
+from .scheme import ControllerStiffnessError, StabilityError, stability_limit  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
 
 __all__ = ["simulate", "simulate_ensemble", "Disturbance", "DistributedLoad", "Ensemble", "Trajectory",
-           "Grid", "GridError", "SimulationError", "StabilityError", "stability_limit",
+           "Grid", "GridError", "SimulationError", "StabilityError", "ControllerStiffnessError", "stability_limit",
            "paper_disturbance", "paper_initial_deflection", "DEFAULT_T_END", "DEFAULT_X0", "DEFAULT_UB0"]

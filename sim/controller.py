@@ -60,14 +60,17 @@ from numpy.typing import NDArray
 
 from .control import control_law_given_u
 
-__all__ = ["LOOP_SAMPLED", "LOOP_CONTINUOUS", "LOOPS", "CTRL_SIZE", "N_MON", "SPURIOUS_RATE", "RESOLVED_STEP",
+__all__ = ["LOOP_SAMPLED", "LOOP_CONTINUOUS", "LOOP_SAMPLED_UNCHECKED", "LOOPS", "CTRL_SIZE", "N_MON", "SPURIOUS_RATE", "RESOLVED_STEP",
            "SATURATION_LEVEL", "controller_jacobian", "eigenvalues_2x2", "ab2_spurious_rate", "ab2_limit",
            "initial_monitors", "ROS2_GAMMA", "MONITOR_NAMES"]
 
 LOOP_SAMPLED = 0
 LOOP_CONTINUOUS = 1
+#: the sampled loop without the refusal: what the simulator did before it knew the controller's limit
+#: (kept to show that its violations are the integrator's; never a default, not offered by the CLI)
+LOOP_SAMPLED_UNCHECKED = 2
 #: ``loop`` names and their kernel codes
-LOOPS = {"sampled": LOOP_SAMPLED, "continuous": LOOP_CONTINUOUS}
+LOOPS = {"sampled": LOOP_SAMPLED, "continuous": LOOP_CONTINUOUS, "sampled_unchecked": LOOP_SAMPLED_UNCHECKED}
 
 #: ROS2's gamma (L-stable choice)
 ROS2_GAMMA = 1.0 + 1.0 / math.sqrt(2.0)
@@ -318,7 +321,7 @@ def advance_controller(ctrl: NDArray[np.float64], mon: NDArray[np.float64], out:
     if not check_and_rates(mon, jac, dt, t, loop, k):
         return False
     have_prev = ctrl[CTRL_HAVE_PREV] > 0.5
-    if loop == LOOP_SAMPLED:
+    if loop != LOOP_CONTINUOUS:
         if have_prev:
             ctrl[0] = ub + dt * (1.5 * ubdot - 0.5 * ctrl[2])
             ctrl[1] = x + dt * (1.5 * xdot - 0.5 * ctrl[3])

@@ -74,6 +74,8 @@ LOOP_SCHEMES = {
                   "the plant's measurements extrapolated linearly to t^{k+1}",
     "sampled": "controller states (ub, x) by Adams-Bashforth 2 at the sampling step dt (explicit, order 2), "
                "refused beyond its stability limit",
+    "sampled_unchecked": "controller states (ub, x) by Adams-Bashforth 2 at the sampling step dt (explicit, "
+                         "order 2), NOT checked against its stability limit",
 }
 PADDOT_ESTIMATES = {"model": MODEL, "difference": DIFFERENCE}
 #: steps per compiled call; the progress callback is called between chunks
@@ -372,7 +374,8 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
         ``"continuous"`` (default): the controller states (ub, x) by the L-stable ROS2 step, for
         what the continuous-time closed loop does; ``"sampled"``: the digital implementation at
         this dt (explicit AB2), refused with :class:`sim.scheme.ControllerStiffnessError` (giving
-        the dt it needs) where its step is unstable.  See :mod:`sim.controller`.
+        the dt it needs) where its step is unstable; ``"sampled_unchecked"``: the same without the
+        refusal (only to show what an unstable explicit step reports).  See :mod:`sim.controller`.
 
     Returns a :class:`sim.trajectory.Trajectory`; a run that leaves the barrier's domain
     (|p(s,t)| >= B) or produces non-finite values stops there and says so in ``stop_reason``.
