@@ -62,7 +62,7 @@ from .control import control_law_given_u
 
 __all__ = ["LOOP_SAMPLED", "LOOP_CONTINUOUS", "LOOP_SAMPLED_UNCHECKED", "LOOPS", "CTRL_SIZE", "N_MON", "SPURIOUS_RATE", "RESOLVED_STEP",
            "SATURATION_LEVEL", "controller_jacobian", "eigenvalues_2x2", "ab2_spurious_rate", "ab2_limit",
-           "initial_monitors", "ROS2_GAMMA", "MONITOR_NAMES"]
+           "initial_monitors", "ROS2_GAMMA", "MONITOR_NAMES", "close_interval"]
 
 LOOP_SAMPLED = 0
 LOOP_CONTINUOUS = 1
@@ -117,7 +117,8 @@ MON_LIMIT_RATE = 20
 MON_USUM = 21
 MON_UCOUNT = 22
 MON_FIRST_BREACH = 23
-N_MON = 24
+MON_UCARRY = 24
+N_MON = 25
 
 #: names of the monitor slots reported (the others are the kernel's work slots)
 MONITOR_NAMES = {
@@ -192,6 +193,24 @@ def monitor_level(mon: NDArray[np.float64], y1: float, u: float, ub: float, x: f
     if mon[MON_LEVELS] > 1.0:
         mon[MON_NUSSBAUM] += 0.5 * dt * (g + mon[MON_NUSSBAUM_PREV])
     mon[MON_NUSSBAUM_PREV] = g
+
+
+@njit(cache=True)
+def close_interval(mon: NDArray[np.float64], u: float, level: int) -> float:  # pragma: no cover - compiled
+    """The exact mean of the applied input over the stored interval ending at ``level`` (u of that level).
+
+    In the scheme u^l acts on the tip as a constant force over [t^l - dt/2, t^l + dt/2] (the
+    central difference's momentum balance), so over [t^a, t^b] the mean is the trapezoidal
+    (u^a/2 + u^{a+1} + ... + u^{b-1} + u^b/2) / (b - a); at t = 0 it is u^0.  Resets the sums.
+    """
+    if level == 0:
+        mean = u
+    else:
+        mean = (mon[MON_UCARRY] + mon[MON_USUM] - 0.5 * u) / mon[MON_UCOUNT]
+    mon[MON_UCARRY] = 0.5 * u
+    mon[MON_USUM] = 0.0
+    mon[MON_UCOUNT] = 0.0
+    return mean
 
 
 @njit(cache=True)

@@ -1,21 +1,29 @@
-"""Convergence study of a run under refinement of dt and of dz (issue item 4(e)).
+"""Convergence of a run under refinement of dt, of dz and of both together.
 
-Two ladders from the base (dt, dz): dt, dt/2, dt/4 at fixed dz, and dz, dz/2, dz/4
-at fixed dt.  Every run is sampled on the same instants (every ``sample_interval``
-seconds) and on the base grid's nodes (which every refined grid contains); for
-each observed quantity the study reports the maximum difference between
-successive runs of a ladder over the time they have in common, the ratio of
-successive differences and the observed order log2(ratio).
+Three ladders from the base (dt, dz): dt, dt/2, dt/4 at fixed dz; dz, dz/2, dz/4 at
+fixed dt; and (dt, dz), (dt/2, dz/2), (dt/4, dz/4) together (the refinement whose limit
+is the PDE's solution when the errors in dt and dz do not cancel).  Every run is
+sampled on the same instants (every ``sample_interval`` seconds) and on the base
+grid's nodes (which every refined grid contains); for each observed quantity the
+study reports the maximum difference between successive runs of a ladder over the
+window they have in common, the ratio of successive differences and the observed
+order log2(ratio).  The input is compared as ``u_mean``, the exact mean of the
+applied input over each sample interval (its samples jump where it switches).
 
 Verdict (``converged``): every ladder's runs end the same way (same stop reason,
-stop times within ``time_tolerance``), and for each quantity the finest
-difference is at most ``rtol`` times the quantity's size on the finest run, and
-the differences shrink (ratio >= ``min_ratio``) unless they are already below
-``noise_floor`` times that size (accumulated round-off: with dt = 1e-4 the free
-string's time error is below it).  Otherwise the report says
-which quantity failed and why.  The monitors' verdicts of all runs are reported
-too, so a finding that does not depend on the resolution (e.g. "the constraint is
-left") can be told apart from trajectories that do not converge pointwise.
+stop times within ``time_tolerance``), each comparison has at least
+:data:`MIN_COMMON_SAMPLES` sample intervals in common (a shorter run is refused, not
+called converged), and for each quantity the finest difference is at most ``rtol``
+times the quantity's size on the finest run *over the common window* (a run that
+blows up after the others stopped does not set the scale), and the differences
+shrink (ratio >= ``min_ratio``) unless they are already below ``noise_floor`` times
+that size (accumulated round-off).  Otherwise the report says which quantity failed
+and why.  The monitors' verdicts of all runs are reported too, so a finding that
+does not depend on the resolution (e.g. "the constraint is left") can be told apart
+from trajectories that do not converge pointwise.
+
+:func:`half_step_check` is the cheap form used by ``simulate``: the run repeated at
+dt/2, compared on the common window.
 """
 
 from __future__ import annotations
@@ -31,18 +39,22 @@ from stabcheck.model.params import Gains, Plant
 
 from .grid import Grid
 from .monitors import compute_monitors
-from .run import paper_initial_deflection, simulate, simulate_ensemble
+from .run import DEFAULT_LOOP, paper_initial_deflection, simulate, simulate_ensemble
 from .trajectory import Trajectory
 
-__all__ = ["convergence_study", "ConvergenceReport", "Ladder", "QUANTITIES", "PerturbationStatistics"]
+__all__ = ["convergence_study", "ConvergenceReport", "Ladder", "QUANTITIES", "PerturbationStatistics",
+           "half_step_check", "HalfStepCheck", "MIN_COMMON_SAMPLES", "compare_runs"]
 
-#: Quantities compared: the tip deflection, the input, the command, the Nussbaum state, the field.
+#: Quantities compared: the tip deflection, the input (interval means), the command, the Nussbaum state, the field.
 QUANTITIES = ("p_s", "u", "ub", "x", "p_field")
+#: fewer sample intervals than this in common: the runs are not compared (and not converged)
+MIN_COMMON_SAMPLES = 5
 
 
 @dataclass(frozen=True)
 class Ladder:
-    """One refinement ladder (in dt or in dz): runs, differences, ratios, observed orders."""
+    """One refinement ladder (in dt, in dz, or in both: ``parameter`` "dt", "dz", "dt,dz"): runs,
+    differences, ratios, observed orders; ``values`` are the refined parameter's values (dt for "dt,dz")."""
 
     parameter: str
     values: tuple[float, ...]
@@ -107,7 +119,7 @@ class PerturbationStatistics:
 
 @dataclass(frozen=True)
 class ConvergenceReport:
-    """The study's result; ``converged`` is True only when both ladders converge."""
+    """The study's result; ``converged`` is True only when all three ladders converge."""
 
     converged: bool
     time: Ladder
@@ -116,13 +128,24 @@ class ConvergenceReport:
     verdict_codes: tuple[str, ...]
     settings: dict[str, Any] = field(default_factory=dict)
     perturbations: tuple[PerturbationStatistics, ...] = ()
+    both: Ladder | None = None
+
+    @property
+    def ladders(self) -> tuple[Ladder, ...]:
+        return (self.time, self.space) + ((self.both,) if self.both is not None else ())
+
+    @property
+    def loop(self) -> str:
+        return str(self.settings.get("run_options", {}).get("loop", "continuous"))
 
     @property
     def summary(self) -> str:
+        which = f"({self.loop} loop) "
         if self.converged:
-            return ("CONVERGED: under dt -> dt/2 -> dt/4 and dz -> dz/2 -> dz/4 every compared quantity agrees "
-                    f"to rtol = {self.settings['rtol']:g} and the differences shrink")
-        lines = ["NOT CONVERGED:"] + [f"  {p}" for p in self.time.problems + self.space.problems]
+            return (f"CONVERGED {which}under dt -> dt/2 -> dt/4, dz -> dz/2 -> dz/4 and both together: every "
+                    f"compared quantity agrees to rtol = {self.settings['rtol']:g} over the common window and the "
+                    "differences shrink")
+        lines = [f"NOT CONVERGED {which}:"] + [f"  {p}" for lad in self.ladders for p in lad.problems]
         if self.verdicts_agree:
             lines.append(f"  (the monitors' verdict is the same in every run: {self.verdict_codes[0]})")
         else:
@@ -136,16 +159,21 @@ class ConvergenceReport:
         return "\n".join(lines)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"converged": self.converged, "summary": self.summary, "verdicts_agree": self.verdicts_agree,
-                "verdict_codes": list(self.verdict_codes), "settings": self.settings,
-                "time_refinement": self.time.to_dict(), "space_refinement": self.space.to_dict(),
-                "perturbations": [p.to_dict() for p in self.perturbations]}
+        out = {"converged": self.converged, "loop": self.loop, "summary": self.summary,
+               "verdicts_agree": self.verdicts_agree, "verdict_codes": list(self.verdict_codes),
+               "settings": self.settings, "time_refinement": self.time.to_dict(),
+               "space_refinement": self.space.to_dict(),
+               "perturbations": [p.to_dict() for p in self.perturbations]}
+        if self.both is not None:
+            out["joint_refinement"] = self.both.to_dict()
+        return out
 
 
 def _run_summary(traj: Trajectory) -> dict[str, Any]:
     mon = compute_monitors(traj).to_dict()
     keep = ("verdict_code", "stop_reason", "stop_time", "max_abs_boundary_deflection", "first_breach_time",
-            "max_abs_u", "max_abs_ub", "x_min", "x_max", "u_sign_changes", "saturated_fraction")
+            "max_abs_u", "max_abs_ub", "x_min", "x_max", "u_sign_changes", "saturated_fraction", "loop",
+            "phase_resolved", "max_phase_step", "growth_resolved", "max_growth_step")
     out = {k: mon[k] for k in keep}
     out.update({"dt": traj.parameters["dt"], "dz": traj.parameters["dz"]})
     return out
@@ -161,7 +189,44 @@ def _sample(traj: Trajectory, name: str, base_nodes: int) -> np.ndarray:
     if name == "p_field":
         step = (traj.z.size - 1) // (base_nodes - 1)
         return traj.p[:, ::step]
+    if name == "u" and traj.u_mean is not None:
+        return traj.u_mean
     return traj.signals[name]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Two runs on their common sampling grid: max differences and sizes over the common window."""
+
+    common_samples: int
+    compared_until: float
+    differences: dict[str, float]
+    scales: dict[str, float]
+
+
+def compare_runs(a: Trajectory, b: Trajectory, sample_interval: float, base_nodes: int,
+                 quantities: tuple[str, ...] = QUANTITIES) -> Comparison:
+    """Max |a - b| of each quantity over the instants both stored on the ``sample_interval`` grid,
+    and each quantity's size max |b| over those same instants (the common window).
+
+    A run that stops also stores its last good level, which is off the grid: it is left out.
+    The input is compared as its interval means (``u_mean``), which the two runs define over the
+    same intervals.
+    """
+    on_a = _on_grid(a.t, sample_interval)
+    on_b = _on_grid(b.t, sample_interval)
+    common = min(int(on_a.sum()), int(on_b.sum()))
+    differences: dict[str, float] = {}
+    scales: dict[str, float] = {}
+    for q in quantities:
+        xa = _sample(a, q, base_nodes)[on_a][:common]
+        xb = _sample(b, q, base_nodes)[on_b][:common]
+        if q == "u":              # the first sample's mean is the single level t = 0
+            xa, xb = xa[1:], xb[1:]
+        differences[q] = float(np.abs(xa - xb).max()) if xa.size else float("nan")
+        scales[q] = float(np.abs(xb).max(initial=0.0))
+    until = float(a.t[on_a][common - 1]) if common else 0.0
+    return Comparison(common, until, differences, scales)
 
 
 def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], base_nodes: int,
@@ -171,24 +236,23 @@ def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], 
     problems: list[str] = []
     differences: dict[str, list[float]] = {q: [] for q in QUANTITIES}
     until: list[float] = []
+    comparisons = []
     for a, b in zip(trajs[:-1], trajs[1:], strict=False):
         if a.stop_reason != b.stop_reason:
             problems.append(f"{parameter} ladder: runs end differently ({a.stop_reason} at t = {a.stop_time:.6g} s "
                             f"vs {b.stop_reason} at t = {b.stop_time:.6g} s)")
         elif abs(a.stop_time - b.stop_time) > time_tolerance:
             problems.append(f"{parameter} ladder: stop times differ: {a.stop_time:.6g} s vs {b.stop_time:.6g} s")
-        # compare the instants both runs stored on the common sampling grid (a run that stops
-        # also stores its last good level, which is off the grid: it is left out)
-        on_a = _on_grid(a.t, sample_interval)
-        on_b = _on_grid(b.t, sample_interval)
-        common = min(int(on_a.sum()), int(on_b.sum()))
-        until.append(float(a.t[on_a][common - 1]) if common else 0.0)
+        cmp = compare_runs(a, b, sample_interval, base_nodes)
+        comparisons.append(cmp)
+        until.append(cmp.compared_until)
+        if cmp.common_samples - 1 < MIN_COMMON_SAMPLES:
+            problems.append(f"{parameter} ladder: the runs have only {max(cmp.common_samples - 1, 0)} sample "
+                            f"intervals of {sample_interval:g} s in common (until t = {cmp.compared_until:.6g} s), "
+                            f"fewer than {MIN_COMMON_SAMPLES}: nothing to call converged")
         for q in QUANTITIES:
-            xa = _sample(a, q, base_nodes)[on_a][:common]
-            xb = _sample(b, q, base_nodes)[on_b][:common]
-            differences[q].append(float(np.abs(xa - xb).max()) if common else float("nan"))
-    finest = trajs[-1]
-    scales = {q: float(np.abs(_sample(finest, q, base_nodes)).max(initial=0.0)) for q in QUANTITIES}
+            differences[q].append(cmp.differences[q])
+    scales = dict(comparisons[-1].scales)
     for q in QUANTITIES:
         diffs = differences[q]
         scale = scales[q]
@@ -196,7 +260,7 @@ def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], 
             continue
         if not math.isfinite(diffs[-1]) or diffs[-1] > rtol * scale:
             problems.append(f"{parameter} ladder: {q} differs by {diffs[-1]:.3g} between the two finest runs, "
-                            f"more than rtol = {rtol:g} of its size {scale:.3g}")
+                            f"more than rtol = {rtol:g} of its size {scale:.3g} over the common window")
         elif (len(diffs) > 1 and diffs[-1] > 0 and diffs[-2] / diffs[-1] < min_ratio
               and diffs[-2] > noise_floor * scale):
             problems.append(f"{parameter} ladder: {q} differences do not shrink ({diffs[-2]:.3g} then {diffs[-1]:.3g})")
@@ -204,23 +268,93 @@ def _ladder(parameter: str, values: tuple[float, ...], trajs: list[Trajectory], 
                   tuple(problems))
 
 
+@dataclass(frozen=True)
+class HalfStepCheck:
+    """A run against itself at dt/2 over their common window (``simulate``'s convergence check).
+
+    ``converged`` when both end the same way (stop times within two base steps), they have at
+    least :data:`MIN_COMMON_SAMPLES` sample intervals in common, and p(s,t), the interval means
+    of u, ub and x differ by at most ``rtol`` of their sizes over that window.
+    """
+
+    converged: bool
+    dt: float
+    half_dt: float
+    sample_interval: float
+    compared_until: float
+    differences: dict[str, float]
+    scales: dict[str, float]
+    stop: tuple[str, float, str, float]
+    rtol: float
+    problems: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"converged": self.converged, "dt": self.dt, "half_dt": self.half_dt,
+                "sample_interval": self.sample_interval, "compared_until": self.compared_until,
+                "differences": {k: (v if math.isfinite(v) else None) for k, v in self.differences.items()},
+                "scales": self.scales, "rtol": self.rtol,
+                "stop": {"run": [self.stop[0], self.stop[1]], "half_dt": [self.stop[2], self.stop[3]]},
+                "problems": list(self.problems)}
+
+
+def half_step_check(plant: Plant, gains: Gains, traj: Trajectory, *, rtol: float = 1e-2,
+                    sample_interval: float | None = None, **run_kwargs: Any) -> HalfStepCheck:
+    """Repeat ``traj``'s run at dt/2 (same options, ``run_kwargs`` as given to :func:`sim.simulate`)
+    and compare the two on the common window, sampled every ``sample_interval`` (default the
+    run's stored spacing, at least 0.01 s)."""
+    par = traj.parameters
+    dt = float(par["dt"])
+    every = int(par["store_every"])
+    interval = max(dt * every, 0.01) if sample_interval is None else sample_interval
+    per = int(round(interval / dt))
+    interval = per * dt
+    kwargs = dict(run_kwargs)
+    kwargs.update(dt=dt / 2, store_every=2 * per)
+    kwargs.setdefault("t_end", float(par["t_end"]))
+    kwargs.setdefault("dz", float(par["dz"]))
+    kwargs.setdefault("loop", par.get("loop", "continuous"))
+    coarse = traj if every == per else simulate(plant, gains, **(dict(kwargs) | {"dt": dt, "store_every": per}))
+    fine = simulate(plant, gains, **kwargs)
+    base_nodes = traj.z.size
+    quantities = ("p_s", "u", "ub", "x")
+    cmp = compare_runs(coarse, fine, interval, base_nodes, quantities)
+    problems: list[str] = []
+    if coarse.stop_reason != fine.stop_reason:
+        problems.append(f"the runs end differently: {coarse.stop_reason} at t = {coarse.stop_time:.6g} s with dt, "
+                        f"{fine.stop_reason} at t = {fine.stop_time:.6g} s with dt/2")
+    elif abs(coarse.stop_time - fine.stop_time) > 2 * dt:
+        problems.append(f"stop times differ: {coarse.stop_time:.6g} s with dt, {fine.stop_time:.6g} s with dt/2")
+    if cmp.common_samples - 1 < MIN_COMMON_SAMPLES:
+        problems.append(f"only {max(cmp.common_samples - 1, 0)} sample intervals of {interval:g} s in common: "
+                        "too short to call converged")
+    for q in quantities:
+        d, size = cmp.differences[q], cmp.scales[q]
+        if not math.isfinite(d) or d > rtol * size:
+            problems.append(f"{q} differs by {d:.3g} at dt/2, more than rtol = {rtol:g} of its size {size:.3g} "
+                            f"up to t = {cmp.compared_until:.6g} s")
+    return HalfStepCheck(not problems, dt, dt / 2, interval, cmp.compared_until, cmp.differences, cmp.scales,
+                         (coarse.stop_reason, coarse.stop_time, fine.stop_reason, fine.stop_time), rtol,
+                         tuple(problems))
+
+
 def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float = 0.05, levels: int = 3,
                       t_end: float = 20.0, sample_interval: float = 0.01, rtol: float = 1e-2,
                       min_ratio: float = 1.5, time_tolerance: float | None = None, noise_floor: float = 1e-6,
                       perturbations: int = 0, perturbation_size: float = 1e-9, seed: int = 2020,
                       progress: Callable[[float], None] | None = None, **run_kwargs: Any) -> ConvergenceReport:
-    """Run the two ladders (``levels`` runs each, halving dt, then dz) and compare them.
+    """Run the three ladders (``levels`` runs each, halving dt, dz, and both) and compare them.
 
     Parameters
     ----------
     dt, dz
         the base resolution (default the paper's 1e-4 and 0.05).
     levels
-        runs per ladder (default 3: h, h/2, h/4).
+        runs per ladder (default 3: h, h/2, h/4); the base run is shared, so 3 levels take 7 runs.
     t_end
         horizon of every run [s].
     sample_interval
-        the runs are compared every ``sample_interval`` seconds (a multiple of ``dt``).
+        the runs are compared every ``sample_interval`` seconds (a multiple of ``dt``); ``t_end``
+        must span at least :data:`MIN_COMMON_SAMPLES` of them.
     rtol, min_ratio, noise_floor
         converged when the finest difference is at most ``rtol`` times a quantity's size and the
         differences shrink by ``min_ratio`` (unless below ``noise_floor`` times the size:
@@ -228,24 +362,31 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
     time_tolerance
         stop times of successive runs must agree to this (default 10 base steps).
     perturbations, perturbation_size, seed
-        if ``perturbations`` > 0, also run at each of the five (dt, dz) that many runs with p(z,0)
+        if ``perturbations`` > 0, also run at each of the (dt, dz) of the ladders that many runs with p(z,0)
         multiplied by 1 + ``perturbation_size`` * xi (xi uniform in [-1, 1], seeded by ``seed``)
         and report their statistics (:class:`PerturbationStatistics`).
     progress
         called with the fraction of the ladder runs done.
     run_kwargs
-        passed to :func:`sim.simulate` (free, p0, disturbance, omega_x, x0, ub0, ...).
+        passed to :func:`sim.simulate` (free, p0, disturbance, omega_x, x0, ub0, loop, ...).
     """
 
     if levels < 2:
-        raise ValueError("a convergence study needs at least 2 levels")
+        raise ValueError(f"levels = {levels!r}: a convergence study needs at least 2 levels")
     per = sample_interval / dt
     if abs(per - round(per)) > 1e-9 * per or round(per) < 1:
         raise ValueError(f"sample_interval = {sample_interval:g} must be a multiple of dt = {dt:g}")
+    if t_end < MIN_COMMON_SAMPLES * sample_interval * (1 - 1e-12):
+        raise ValueError(f"t_end = {t_end:g} s is shorter than {MIN_COMMON_SAMPLES} sample intervals of "
+                         f"{sample_interval:g} s: too short to compare; lengthen t_end or shorten sample_interval")
     tol = 10 * dt if time_tolerance is None else time_tolerance
     base_nodes = int(round(float(plant.s) / dz)) + 1
     cache: dict[tuple[float, float], Trajectory] = {}
-    jobs = [(dt / 2**i, dz) for i in range(levels)] + [(dt, dz / 2**i) for i in range(1, levels)]
+    time_jobs = [(dt / 2**i, dz) for i in range(levels)]
+    space_jobs = [(dt, dz / 2**i) for i in range(levels)]
+    both_jobs = [(dt / 2**i, dz / 2**i) for i in range(levels)]
+    jobs = list(dict.fromkeys(time_jobs + space_jobs + both_jobs))
+    total_jobs = len(jobs) * (2 if perturbations > 0 else 1)
     done = 0
 
     def get(step: float, spacing: float) -> Trajectory:
@@ -256,16 +397,17 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
             cache[key] = simulate(plant, gains, dt=step, dz=spacing, t_end=t_end, store_every=every, **run_kwargs)
             done += 1
             if progress is not None:
-                progress(done / (len(jobs) * (2 if perturbations > 0 else 1)))
+                progress(done / total_jobs)
         return cache[key]
 
-    time_trajs = [get(step, spacing) for step, spacing in jobs[:levels]]
-    space_trajs = [time_trajs[0]] + [get(step, spacing) for step, spacing in jobs[levels:]]
-    time_ladder = _ladder("dt", tuple(j[0] for j in jobs[:levels]), time_trajs, base_nodes, sample_interval, rtol,
-                          min_ratio, tol, noise_floor)
-    space_ladder = _ladder("dz", tuple([dz] + [j[1] for j in jobs[levels:]]), space_trajs, base_nodes,
-                           sample_interval, rtol, min_ratio, tol, noise_floor)
-    total_jobs = len(jobs) * (2 if perturbations > 0 else 1)
+    ladders = []
+    for name, ladder_jobs, values in (("dt", time_jobs, [j[0] for j in time_jobs]),
+                                      ("dz", space_jobs, [j[1] for j in space_jobs]),
+                                      ("dt,dz", both_jobs, [j[0] for j in both_jobs])):
+        trajs = [get(step, spacing) for step, spacing in ladder_jobs]
+        ladders.append(_ladder(name, tuple(values), trajs, base_nodes, sample_interval, rtol, min_ratio, tol,
+                               noise_floor))
+    time_ladder, space_ladder, both_ladder = ladders
     stats_list = []
     for step, spacing in (jobs if perturbations > 0 else []):
         stats_list.append(_perturbed(plant, gains, step, spacing, t_end, sample_interval, perturbations,
@@ -274,14 +416,15 @@ def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float
         if progress is not None:
             progress(done / total_jobs)
     stats = tuple(stats_list)
-    codes = tuple(r["verdict_code"] for r in time_ladder.runs + space_ladder.runs[1:])
+    codes = tuple(_run_summary(cache[key])["verdict_code"] for key in jobs)
     settings = {"dt": dt, "dz": dz, "levels": levels, "t_end": t_end, "sample_interval": sample_interval,
                 "rtol": rtol, "min_ratio": min_ratio, "time_tolerance": tol, "noise_floor": noise_floor,
+                "min_common_samples": MIN_COMMON_SAMPLES,
                 "perturbations": perturbations, "perturbation_size": perturbation_size, "seed": seed,
                 "run_options": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))
-                                for k, v in run_kwargs.items()}}
-    return ConvergenceReport(time_ladder.converged and space_ladder.converged, time_ladder, space_ladder,
-                             len(set(codes)) == 1, codes, settings, stats)
+                                for k, v in run_kwargs.items()} | {"loop": run_kwargs.get("loop", DEFAULT_LOOP)}}
+    return ConvergenceReport(all(lad.converged for lad in ladders), time_ladder, space_ladder,
+                             len(set(codes)) == 1, codes, settings, stats, both_ladder)
 
 
 def _perturbed(plant: Plant, gains: Gains, dt: float, dz: float, t_end: float, sample_interval: float, runs: int,

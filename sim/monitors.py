@@ -204,7 +204,7 @@ def _verdict(traj: Trajectory, *, free: bool, B: float, uM: float, first_breach:
         return code, "; ".join(problems)
     misbehaves = []
     if saturated_fraction > 0.5:
-        misbehaves.append(f"input saturated (|u| > {SATURATION_LEVEL:g} uM) {100 * saturated_fraction:.1f}% "
+        misbehaves.append(f"input saturated (|u| >= {SATURATION_LEVEL:g} uM) {100 * saturated_fraction:.1f}% "
                           "of the time")
     if rate > CHATTER_RATE:
         misbehaves.append(f"chattering: {sign_changes} sign changes of u ({rate:.3g} per second)")

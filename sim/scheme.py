@@ -69,9 +69,8 @@ from scipy.linalg import eigvalsh_tridiagonal
 from .control import CONTROL_OUTPUTS, control_law_given_u
 from .controller import (
     LOOP_SAMPLED,
-    MON_UCOUNT,
-    MON_USUM,
     advance_controller,
+    close_interval,
     initial_monitors,
     monitor_level,
 )
@@ -85,6 +84,7 @@ __all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STA
 SIGNALS = ("p_s", "pdot_s", "slope", "slope_dot", "slope_ddot", "d", "ub", "x") + CONTROL_OUTPUTS
 SIG = {name: j for j, name in enumerate(SIGNALS)}
 N_SIGNALS = len(SIGNALS)
+U_COLUMN = SIG["u"]
 
 MODEL = 0
 DIFFERENCE = 1
@@ -215,9 +215,8 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
     (:data:`sim.controller.CTRL_SIZE`), advanced by the ``loop``'s integrator
     (:func:`sim.controller.advance_controller`).  ``plant`` = [m, c, T, M, dz, dt].
     ``mon`` accumulates the monitors of every level (:func:`sim.controller.monitor_level`);
-    ``u_mean_out[r]`` is the mean of u over the levels since the previous stored one, up to
-    and including the level of row r (the exact interval mean of the applied, piecewise
-    constant input).
+    ``u_mean_out[r]`` is the exact mean of the applied input over the interval from the
+    previous stored instant to row r's (:func:`sim.controller.close_interval`).
     Each level's record (p^k, v^k, SIGNALS) is written to row counters[0] of the
     outputs when k is a multiple of ``store_every``; a run that stops, and the
     last level when ``final``, always leaves its last good record stored.
@@ -357,9 +356,7 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
                 v_out[r, i] = v[i]
             for j in range(N_SIGNALS):
                 sig_out[r, j] = rec[j]
-            u_mean_out[r] = mon[MON_USUM] / mon[MON_UCOUNT]
-            mon[MON_USUM] = 0.0
-            mon[MON_UCOUNT] = 0.0
+            u_mean_out[r] = close_interval(mon, rec[U_COLUMN], k)
             step_out[r] = k
             counters[0] = r + 1
             counters[2] = k
@@ -388,10 +385,8 @@ def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDAr
             v_out[r, i] = v_prev[i]
         for j in range(N_SIGNALS):
             sig_out[r, j] = rec_prev[j]
-        u_mean_out[r] = mon[MON_USUM] / mon[MON_UCOUNT]
-        mon[MON_USUM] = 0.0
-        mon[MON_UCOUNT] = 0.0
         last = counters[1] - 1 if status != STATUS_OK else k_stop - 1
+        u_mean_out[r] = close_interval(mon, rec_prev[U_COLUMN], last)
         step_out[r] = last
         counters[0] = r + 1
         counters[2] = last
@@ -413,9 +408,7 @@ def _store_record(p_src: NDArray[np.float64], v_src: NDArray[np.float64], rec_sr
                   step_out: NDArray[np.int64], counters: NDArray[np.int64], mon: NDArray[np.float64],
                   u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
     r = counters[j, 0]
-    u_mean_out[j, r] = mon[j, MON_USUM] / mon[j, MON_UCOUNT]
-    mon[j, MON_USUM] = 0.0
-    mon[j, MON_UCOUNT] = 0.0
+    u_mean_out[j, r] = close_interval(mon[j], rec_src[j, U_COLUMN], level)
     for i in range(p_src.shape[0]):
         p_out[j, r, i] = p_src[i, j]
         v_out[j, r, i] = v_src[i, j]

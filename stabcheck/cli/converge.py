@@ -1,8 +1,9 @@
 """``python -m stabcheck converge``: the closed loop's convergence study under dt and dz refinement.
 
-Runs dt, dt/2, dt/4 and dz, dz/2, dz/4, reports the differences between successive
-runs (tip deflection, input, command, Nussbaum state, field), the observed orders
-and whether the result has converged.  Exit status 0 when converged, 1 when not,
+Runs dt, dt/2, dt/4; dz, dz/2, dz/4; and both halved together, reports the
+differences between successive runs over their common window (tip deflection,
+interval means of the input, command, Nussbaum state, field), the observed orders
+and whether the result has converged, for the loop named (``--loop``).  Exit status 0 when converged, 1 when not,
 2 for bad input.
 """
 
@@ -17,7 +18,7 @@ from sim.converge import convergence_study
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, print_json
 from stabcheck.cli.simulate import ProgressBar, add_run_options, design_from, run_kwargs
 
-HELP = "convergence study of the closed loop (or the free string) under dt and dz refinement"
+HELP = "convergence study of the closed loop (or the free string) under dt, dz and joint refinement"
 
 
 def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
@@ -67,7 +68,8 @@ def _fmt(value: float | None) -> str:
 
 
 def print_report(report: Any) -> None:
-    for ladder in (report.time, report.space):
+    print(f"{report.loop} loop")
+    for ladder in report.ladders:
         print(f"refinement in {ladder.parameter}: {', '.join(f'{v:g}' for v in ladder.values)}")
         for run in ladder.runs:
             print(f"  run dt={run['dt']:g} dz={run['dz']:g}: {run['verdict_code']}, stopped at "

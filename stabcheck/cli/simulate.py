@@ -1,8 +1,14 @@
 """``python -m stabcheck simulate``: run the closed loop (or the free string) and report its monitors.
 
+``--loop continuous`` (default) integrates the controller states by the L-stable
+ROS2 step and repeats the run at dt/2 to say whether the result is converged;
+``--loop sampled`` is the digital implementation at the given dt (explicit AB2),
+refused with the dt it needs where that step is unstable.  Every number printed
+belongs to the loop named in the output's first line.
+
 Exit status: 0 when the verdict is "ok", 1 when the run shows a problem (the
 constraint is left, a non-finite value appears, the input saturates most of the
-time, chatters or the controller states run away), 2 for bad input.
+time, chatters or the controller states run away), 2 for bad input or a refused step.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from collections.abc import Callable
 from typing import Any
 
 import sim
+from sim.converge import half_step_check
 from sim.monitors import compute_monitors
 from sim.plots import paper_figures
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
@@ -64,6 +71,10 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
     sim_group.add_argument("--no-disturbance", action="store_true", help="d(t) = 0 instead of 0.1 sin(2t)")
     sim_group.add_argument("--p0-slope", type=float, default=None, metavar="A",
                            help="initial deflection p(z,0) = A z (default 0.1, the paper's)")
+    sim_group.add_argument("--loop", choices=("continuous", "sampled"), default="continuous",
+                           help="continuous (default): the controller states (ub, x) by an L-stable implicit "
+                                "step, for what the continuous-time loop does; sampled: the digital "
+                                "implementation at --dt (explicit AB2), refused beyond its stability limit")
 
 
 def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) -> None:
@@ -89,7 +100,7 @@ def run_kwargs(args: argparse.Namespace) -> dict[str, Any]:
 
     kwargs: dict[str, Any] = {"omega_x": args.omega_x, "x0": args.x0, "ub0": args.ub0, "t_end": args.t_end,
                               "dt": args.dt, "dz": args.dz, "pddot_estimate": args.pddot,
-                              "controller_uses_d": args.controller_uses_d}
+                              "controller_uses_d": args.controller_uses_d, "loop": args.loop}
     if args.no_disturbance:
         kwargs["disturbance"] = sim.Disturbance.none()
     if args.p0_slope is not None:
@@ -115,7 +126,19 @@ def run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     monitors = compute_monitors(traj)
-    extra: dict[str, Any] = {"parameters": traj.parameters}
+    extra: dict[str, Any] = {"parameters": traj.parameters, "loop": args.loop}
+    if args.free or args.loop != "continuous":
+        extra["converged"] = None
+        extra["convergence"] = ("the free string (no controller): see `converge --free`" if args.free else
+                                f"not applicable: the sampled loop is the digital implementation at dt = {args.dt:g}")
+    else:
+        check_kwargs = {k: v for k, v in kwargs.items() if k not in ("dt",)}
+        try:
+            check = half_step_check(plant, gains, traj, **check_kwargs)
+        except (sim.SimulationError, sim.StabilityError) as exc:
+            raise CommandError(f"the convergence check at dt/2 failed: {exc}") from None
+        extra["converged"] = check.converged
+        extra["convergence"] = check.to_dict()
     if args.save:
         extra["saved"] = str(traj.save_npz(args.save))
     if args.plots:
@@ -133,14 +156,30 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK if monitors.verdict_code == "ok" else EXIT_FAIL
 
 
+def _converged_note(extra: dict[str, Any]) -> str:
+    if extra.get("converged") is None:
+        return str(extra.get("convergence", ""))
+    check = extra["convergence"]
+    if extra["converged"]:
+        return (f"converged: yes (the run at dt/2 agrees to {check['rtol']:g} of each quantity's size up to "
+                f"t = {check['compared_until']:.6g} s)")
+    return "converged: NO (" + "; ".join(check["problems"]) + ")"
+
+
 def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, Any]) -> None:
-    mode = "free string (u = 0)" if params["free"] else "closed loop"
+    mode = "free string (u = 0)" if params["free"] else f"closed loop, {extra.get('loop', 'continuous')} loop"
     print(f"{mode}: t_end = {params['t_end']:g} s, dt = {params['dt']:g}, dz = {params['dz']:g}, "
           f"omega_x = {params['omega_x']:g}, x0 = {params['x0']:g}, ub0 = {params['ub0']:g}, "
           f"p_tt'(s,t) from {params['pddot_estimate']}")
+    note = _converged_note(extra)
+    if extra.get("converged") is None:
+        short = "free string" if params["free"] else f"sampled loop at dt = {params['dt']:g}, not a convergence claim"
+    else:
+        short = "converged at dt/2: " + ("yes" if extra["converged"] else "NO, see below")
+    breach = "none" if mon["first_breach_time"] is None else f"t = {mon['first_breach_time']:.6g} s"
     rows = [
         ("max |p(s,t)|", f"{mon['max_abs_boundary_deflection']:.6g}  (B = {mon['B']:g})"),
-        ("first breach of B", "none" if mon["first_breach_time"] is None else f"t = {mon['first_breach_time']:.6g} s"),
+        ("first breach of B", f"{breach}  [{short}]"),
         ("max |u|", f"{mon['max_abs_u']:.6g}  (uM = {mon['uM']:g})"),
         ("max |ub|", f"{mon['max_abs_ub']:.6g}"),
         ("x range", f"[{mon['x_min']:.6g}, {mon['x_max']:.6g}]"),
@@ -148,11 +187,14 @@ def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, An
         ("sign changes of u", f"{mon['u_sign_changes']} ({mon['sign_changes_per_second']:.3g} per s)"),
         ("time saturated", f"{100 * mon['saturated_fraction']:.2f}%"),
         ("finite", str(mon["finite"])),
+        ("x's phase per step", "-" if params["free"] else
+         f"max |x'| dt = {mon['max_phase_step']:.3g} rad ({'resolved' if mon['phase_resolved'] else 'NOT resolved'})"),
         ("t_end reached", f"{mon['t_end_reached']} (stopped at t = {mon['stop_time']:.6g} s: {mon['stop_reason']})"),
     ]
     for name, value in rows:
         print(f"  {name:<20} {value}")
     print(f"verdict: {mon['verdict']}")
+    print(f"convergence: {note}")
     if "saved" in extra:
         print(f"saved: {extra['saved']}")
     for path in extra.get("plots", []):

@@ -73,3 +73,44 @@ def test_simulate_p0_slope(capsys) -> None:
     code, out = run_json(capsys, "simulate", "--t-end", "0.2", "--p0-slope", "0.05", "--omega-x", "1e-12")
     assert out["parameters"]["initial_condition"]["p0"] == "0.05*z"
     assert out["max_abs_boundary_deflection"] == 0.05 or out["max_abs_boundary_deflection"] >= 0.05
+
+
+def test_simulate_says_which_loop_and_whether_converged(capsys) -> None:
+    code, out = run_json(capsys, "simulate", "--t-end", "1", "--set", "uM=50", "--p0-slope", "0.04",
+                         "--omega-x", "1e-6", "--dt", "2.5e-5")
+    assert out["loop"] == "continuous" and out["parameters"]["loop"] == "continuous"
+    assert out["converged"] is True and out["convergence"]["half_dt"] == 1.25e-5
+    assert out["convergence"]["compared_until"] == 1.0
+    assert out["convergence"]["differences"]["u"] < 1e-2 * out["convergence"]["scales"]["u"]
+    assert out["phase_resolved"] is True and out["max_phase_step"] < 0.1
+    assert code == 0
+
+
+def test_simulate_paper_loop_is_not_converged_and_says_why(capsys) -> None:
+    code, out = run_json(capsys, "simulate", "--t-end", "1")
+    assert out["loop"] == "continuous" and out["converged"] is False
+    assert out["phase_resolved"] is False and out["max_phase_step"] > 1e6
+    assert any("differs" in p for p in out["convergence"]["problems"])
+    assert "UNRESOLVED" in out["verdict"] and code == 1
+
+
+def test_simulate_table_never_shows_a_breach_time_without_convergence(capsys) -> None:
+    plant_opts = ["--set", "D=0.5", "--omega-x", "1e-12", "--p0-slope", "0.001", "--t-end", "3", "--quiet"]
+    # d = 0.1 sin 2t stays within D = 0.5: the loop settles; the row still says whether it converged
+    main(["simulate"] + plant_opts)
+    text = capsys.readouterr().out
+    row = next(line for line in text.splitlines() if "first breach of B" in line)
+    assert "converged at dt/2:" in row and "convergence:" in text
+
+
+def test_simulate_sampled_loop_is_refused_with_the_dt_it_needs(capsys) -> None:
+    code = main(["simulate", "--loop", "sampled", "--t-end", "1", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "--loop continuous" in err and "choose --dt below" in err
+
+
+def test_simulate_sampled_loop_where_stable(capsys) -> None:
+    code, out = run_json(capsys, "simulate", "--loop", "sampled", "--t-end", "1", "--omega-x", "1e-6",
+                         "--p0-slope", "0.001")
+    assert out["loop"] == "sampled" and out["converged"] is None
+    assert "digital implementation" in out["convergence"]

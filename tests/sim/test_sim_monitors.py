@@ -54,17 +54,35 @@ def test_saturation_and_sign_changes_are_counted_at_every_level() -> None:
     assert ref.u_sign_changes == int(np.sum(signs[1:] != signs[:-1]))
 
 
+def _interval_means(u: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    """Trapezoidal means of the level values u over [t^a, t^b] between stored levels (u^0 first)."""
+    out = [u[0]]
+    for a, b in zip(levels[:-1], levels[1:], strict=True):
+        seg = u[a:b + 1]
+        out.append((0.5 * seg[0] + seg[1:-1].sum() + 0.5 * seg[-1]) / (b - a))
+    return np.array(out)
+
+
 @pytest.mark.parametrize("store_every", [1, 7, 1000])
 def test_u_is_the_exact_interval_mean_of_the_applied_input(every_level: Trajectory, store_every: int) -> None:
+    """u^l is the tip force over [t^l - dt/2, t^l + dt/2] (the scheme's momentum balance): its exact
+    mean over a stored interval is the trapezoidal mean of the levels."""
     tr = sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=1.0, store_every=store_every, **TAME)
     assert tr.u_mean is not None
     levels = np.rint(tr.t / 1e-4).astype(int)
-    u = every_level.u
-    starts = np.concatenate([[0], levels[:-1] + 1])
-    want = np.array([u[a:b + 1].mean() for a, b in zip(starts, levels, strict=True)])
-    np.testing.assert_allclose(tr.u_mean, want, rtol=1e-12, atol=1e-15)
-    if store_every > 1:
-        assert not np.allclose(tr.u_mean[1:], tr.u[1:])     # a mean, not the sample
+    np.testing.assert_allclose(tr.u_mean, _interval_means(every_level.u, levels), rtol=1e-12, atol=1e-15)
+    assert not np.allclose(tr.u_mean[1:], tr.u[1:], rtol=1e-9, atol=0)     # a mean, not the sample
+
+
+def test_interval_means_of_u_converge_at_second_order() -> None:
+    """The interval means at dt, dt/2, dt/4 (tame loop, 0.01 s intervals): order 2 like u itself."""
+    runs = [sim.simulate(PAPER_PLANT, PAPER_GAINS, t_end=1.0, dt=dt, store_every=int(round(0.01 / dt)), **TAME)
+            for dt in (2e-4, 1e-4, 5e-5)]
+    means = [r.u_mean for r in runs]
+    assert all(m is not None for m in means)
+    d1 = np.abs(means[0][1:] - means[1][1:]).max()   # type: ignore[index]
+    d2 = np.abs(means[1][1:] - means[2][1:]).max()   # type: ignore[index]
+    assert 1.9 < np.log2(d1 / d2) < 2.1
 
 
 def test_npz_u_is_the_interval_mean_and_round_trips(tmp_path) -> None:
@@ -92,7 +110,8 @@ def test_a_stopped_run_keeps_the_monitors_of_every_level_it_took() -> None:
     assert fine.step_monitors == coarse.step_monitors
     assert fine.step_monitors["levels"] == fine.t.size == round(fine.stop_time / 1e-4)
     assert coarse.u_mean is not None
-    assert coarse.u_mean[-1] == pytest.approx(fine.u[int(coarse.t[-2] / 1e-4) + 1:].mean(), rel=1e-12)
+    levels = np.rint(coarse.t / 1e-4).astype(int)
+    assert coarse.u_mean[-1] == pytest.approx(_interval_means(fine.u, levels)[-1], rel=1e-12)
 
 
 @CI
@@ -104,9 +123,10 @@ def test_monitors_do_not_depend_on_storage(amplitude: float, store_every: int) -
     b = sim.simulate(PAPER_PLANT, PAPER_GAINS, store_every=store_every, **kwargs)
     assert a.step_monitors == b.step_monitors
     assert b.u_mean is not None
-    # the time-weighted mean of the stored interval means is the mean over all levels
-    weights = np.diff(np.concatenate([[-1], np.rint(b.t / 1e-4).astype(int)]))
-    assert np.sum(weights * b.u_mean) / weights.sum() == pytest.approx(a.u.mean(), rel=1e-9, abs=1e-15)
+    # the time-weighted mean of the stored interval means is the mean of the input over the run
+    weights = np.diff(np.rint(b.t / 1e-4).astype(int))
+    whole = (0.5 * a.u[0] + a.u[1:-1].sum() + 0.5 * a.u[-1]) / (a.u.size - 1)
+    assert np.sum(weights * b.u_mean[1:]) / weights.sum() == pytest.approx(whole, rel=1e-9, abs=1e-15)
 
 
 def test_ensemble_monitors_equal_single_runs() -> None:

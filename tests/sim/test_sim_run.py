@@ -115,7 +115,9 @@ def test_extra_arrays_are_consistent_with_the_law() -> None:
     np.testing.assert_allclose(tr.u, 0.25 * np.tanh(tr.ub / 0.25))
     np.testing.assert_allclose(tr.d, 0.1 * np.sin(2 * tr.t), atol=1e-15)
     np.testing.assert_allclose(tr.pdot[:, -1], tr.pdot_s)
-    np.testing.assert_array_equal(tr.u_mean, tr.u)          # every level stored: the interval mean is u
+    # every level stored: u^l acts over [t^l - dt/2, t^l + dt/2], so the mean over [t^{k-1}, t^k] is
+    # (u^{k-1} + u^k)/2
+    np.testing.assert_allclose(tr.u_mean, np.concatenate([tr.u[:1], 0.5 * (tr.u[1:] + tr.u[:-1])]), rtol=1e-14)
     assert tr.parameters["loop"] == "continuous"
 
 
