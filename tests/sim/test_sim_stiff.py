@@ -131,3 +131,44 @@ def test_continuous_loop_converges_at_second_order_partly_saturated() -> None:
         orders = observed_orders(values)
         assert all(1.5 < o < 2.5 for o in orders), (q, values, orders)
         assert orders[-1] > 1.7, (q, orders)
+
+
+@pytest.mark.parametrize(("uM", "ub", "x", "amplitude"), [(50.0, 10.0, -1.5, 0.06), (50.0, 10.0, -0.3, 0.04),
+                                                          (0.25, 0.05, -0.5, 0.1), (50.0, -20.0, 0.8, 0.02)])
+def test_controller_block_carries_the_stiffest_rate_of_the_whole_loop(uM, ub, x, amplitude) -> None:
+    """The 2x2 block (plant frozen) against the finite-difference Jacobian of the whole semi-discrete
+    closed loop (42 states at dz = 0.05): the stiffest eigenvalue's modulus agrees within 2%, while
+    the string alone has omega_max = 282 rad/s.  Measured: 4.005e4 vs 3.986e4, 7128 vs 7132,
+    4.385e5 vs 4.385e5, 2.132e4 vs 2.108e4."""
+    from sim.scheme import model_acceleration
+
+    pf = PAPER_PLANT.as_floats()
+    m, c, T, M = pf["m"], pf["c"], pf["T"], pf["M"]
+    dz, n = 0.05, 20
+    z = np.linspace(0.0, 1.0, n + 1)
+    consts = np.array([8.0, 3.0, 1.0, 6.5, 6.5, uM, 0.12, 1e-6, T, M])
+
+    def slope(f: np.ndarray) -> float:
+        return float((3 * f[-1] - 4 * f[-2] + f[-3]) / (2 * dz))
+
+    def rhs(y: np.ndarray) -> tuple[np.ndarray, tuple]:
+        p, v = np.concatenate([[0.0], y[:n]]), np.concatenate([[0.0], y[n:2 * n]])
+        u = uM * math.tanh(y[2 * n] / uM)
+        a = model_acceleration(p, v, u, None, m, c, T, M, dz)
+        out = control_law_given_u(p[-1], v[-1], slope(p), slope(v), slope(a), y[2 * n], y[2 * n + 1], u, consts)
+        return np.concatenate([y[n:2 * n], a[1:], [out[14], out[15]]]), out
+
+    y0 = np.concatenate([amplitude * z[1:], np.zeros(n), [ub, x]])
+    _, out = rhs(y0)
+    jac = np.zeros((2 * n + 2, 2 * n + 2))
+    for i in range(2 * n + 2):
+        step = np.zeros_like(y0)
+        step[i] = 1e-7 * max(1.0, abs(y0[i]))
+        jac[:, i] = (rhs(y0 + step)[0] - rhs(y0 - step)[0]) / (2 * step[i])
+    full = float(np.abs(np.linalg.eigvals(jac)).max())
+    plant_only = jac.copy()
+    plant_only[2 * n:, :] = 0.0
+    assert float(np.abs(np.linalg.eigvals(plant_only)).max()) == pytest.approx(281.97, rel=1e-3)
+    l1r, l1i, _, _ = eigenvalues_2x2(*controller_jacobian(out, ub, x, consts, 3 / (2 * dz * (M + 0.5 * m * dz))))
+    assert math.hypot(l1r, l1i) == pytest.approx(full, rel=0.02)
+    assert full > 20 * 281.97
