@@ -11,6 +11,8 @@ Designs (the paper's plant and gains with uM = 50, so the control acts without s
 from __future__ import annotations
 
 import math
+import sys
+import types
 
 import numpy as np
 import pytest
@@ -172,3 +174,49 @@ def test_controller_block_carries_the_stiffest_rate_of_the_whole_loop(uM, ub, x,
     l1r, l1i, _, _ = eigenvalues_2x2(*controller_jacobian(out, ub, x, consts, 3 / (2 * dz * (M + 0.5 * m * dz))))
     assert math.hypot(l1r, l1i) == pytest.approx(full, rel=0.02)
     assert full > 20 * 281.97
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(rate=st.floats(1e1, 1e10), h=st.floats(1e-6, 1e-2))
+def test_explicit_limit_is_one_over_the_rate_for_any_decaying_real_mode(rate: float, h: float) -> None:
+    limit = ab2_limit(-rate, 0.0, h)
+    if h * rate <= 1.0:
+        assert limit == h
+    else:
+        # the spurious root -(1 + 3z/2 + ...) passes -1 at z = -1; the 1/s tolerance moves it by < 1e-3
+        assert limit == pytest.approx(1.0 / rate, rel=2e-3)
+        assert ab2_spurious_rate(-rate, 0.0, 1.01 * limit) > SPURIOUS_RATE
+
+
+def test_ensemble_runs_beyond_the_limit_stop_and_say_so() -> None:
+    ens = sim.simulate_ensemble(PAPER_PLANT, GAINS, p0s=[STIFF["p0"], lambda z: 0.001 * z], omega_x=1e-6,
+                                t_end=0.2, store_every=100, loop="sampled")
+    refused, tame = ens.trajectories
+    assert refused.stop_reason == "explicit_step_refused" and refused.stop_time == pytest.approx(1e-4)
+    assert compute_monitors(refused).verdict_code == "explicit_step_refused"
+    assert refused.step_monitors["explicit_limit_dt"] < 1e-4
+    assert tame.completed and compute_monitors(tame).verdict_code == "ok"
+
+
+def test_the_numpy_reference_runs_no_compiled_code() -> None:
+    from numba.core.registry import CPUDispatcher
+
+    from sim.controller import advance_controller
+    from sim.scheme import pure_python
+
+    seen: set[int] = set()
+
+    def walk(func) -> None:
+        """Every function ``func`` calls that is compiled in its module must be plain Python here."""
+        if id(func) in seen:
+            return
+        seen.add(id(func))
+        module = sys.modules[func.__module__].__dict__
+        for name, value in func.__globals__.items():
+            assert not isinstance(value, CPUDispatcher), name
+            if isinstance(module.get(name), CPUDispatcher):
+                assert isinstance(value, types.FunctionType), name
+                walk(value)
+
+    walk(pure_python(advance_controller))
+    assert len(seen) > 3      # advance_controller, the law, gamma2, the Jacobian, ...
