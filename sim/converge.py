@@ -301,7 +301,8 @@ def half_step_check(plant: Plant, gains: Gains, traj: Trajectory, *, rtol: float
                     sample_interval: float | None = None, **run_kwargs: Any) -> HalfStepCheck:
     """Repeat ``traj``'s run at dt/2 (same options, ``run_kwargs`` as given to :func:`sim.simulate`)
     and compare the two on the common window, sampled every ``sample_interval`` (default the
-    run's stored spacing, at least 0.01 s)."""
+    run's stored spacing, at least 0.01 s); converged when every compared quantity agrees to
+    ``rtol`` of its size over that window (:class:`HalfStepCheck`)."""
     par = traj.parameters
     dt = float(par["dt"])
     every = int(par["store_every"])

@@ -9,14 +9,14 @@ from pathlib import Path
 import pytest
 
 import sim
-from sim.converge import convergence_study
+from sim.converge import convergence_study, half_step_check
 from sim.monitors import compute_monitors
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
 SIM_DIR = Path(sim.__file__).resolve().parent
 
 
-@pytest.mark.parametrize("func", [sim.simulate, sim.simulate_ensemble, convergence_study])
+@pytest.mark.parametrize("func", [sim.simulate, sim.simulate_ensemble, convergence_study, half_step_check])
 def test_every_public_argument_is_documented(func) -> None:
     doc = inspect.getdoc(func) or ""
     for name in inspect.signature(func).parameters:
