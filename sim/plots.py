@@ -29,9 +29,10 @@ MAX_SURFACE_TIMES = 400
 
 
 def _stop_note(traj: Trajectory) -> str:
+    loop = "" if traj.free else f"  [{traj.parameters.get('loop', 'sampled')} loop]"
     if traj.completed:
-        return ""
-    return f"  [run stopped at t = {traj.stop_time:.4g} s: {traj.stop_reason.replace('_', ' ')}]"
+        return loop
+    return f"{loop}  [run stopped at t = {traj.stop_time:.4g} s: {traj.stop_reason.replace('_', ' ')}]"
 
 
 def surface_figure(traj: Trajectory, title: str) -> Figure:
@@ -75,7 +76,13 @@ def signal_figure(traj: Trajectory, name: str, ylabel: str, title: str, bound: f
         # signed logarithm: values spanning tens of decades stay readable
         values = np.sign(values) * np.log10(1.0 + np.abs(values))
         ylabel = f"sign · log10(1 + |{ylabel}|)"
-    ax.plot(traj.t, values, lw=0.8)
+    if name == "u" and traj.u_mean is not None:
+        # the samples uo(ub(t_k)) and the exact mean of the applied input over each stored interval
+        ax.plot(traj.t, values, lw=0.5, color="0.6", label="u at the stored instants")
+        ax.plot(traj.t, traj.u_mean, lw=0.8, label="mean of u over each stored interval")
+        ax.legend(fontsize=7, loc="lower right")
+    else:
+        ax.plot(traj.t, values, lw=0.8)
     if bound is not None:
         ax.axhline(bound, color="r", ls="--", lw=0.8)
         ax.axhline(-bound, color="r", ls="--", lw=0.8)
