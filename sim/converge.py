@@ -301,13 +301,15 @@ def half_step_check(plant: Plant, gains: Gains, traj: Trajectory, *, rtol: float
                     sample_interval: float | None = None, **run_kwargs: Any) -> HalfStepCheck:
     """Repeat ``traj``'s run at dt/2 (same options, ``run_kwargs`` as given to :func:`sim.simulate`)
     and compare the two on the common window, sampled every ``sample_interval`` (default the
-    run's stored spacing, at least 0.01 s); converged when every compared quantity agrees to
+    run's stored spacing if at most 0.01 s, which needs no second run at dt; else 0.01 s); converged when every compared quantity agrees to
     ``rtol`` of its size over that window (:class:`HalfStepCheck`)."""
     par = traj.parameters
     dt = float(par["dt"])
     every = int(par["store_every"])
-    interval = max(dt * every, 0.01) if sample_interval is None else sample_interval
-    per = int(round(interval / dt))
+    if sample_interval is None:
+        # the run's own spacing (no second run at dt), unless it stored too little to compare
+        sample_interval = dt * every if dt * every <= 0.01 * (1 + 1e-9) else 0.01
+    per = max(1, int(round(sample_interval / dt)))
     interval = per * dt
     kwargs = dict(run_kwargs)
     kwargs.update(dt=dt / 2, store_every=2 * per)
