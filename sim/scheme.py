@@ -28,13 +28,16 @@ Nodes z_i = i dz, i = 0..n (see :class:`sim.grid.Grid`), time levels t^k = k dt.
 * Controller: u^k = uo(ub^k) (4) needs only ub^k, so the string advances first; the
   control law is then evaluated at t^k from p^k, v^k and the boundary slopes
   (second-order one-sided differences, :meth:`sim.grid.Grid.boundary_slope`), and
-  (ub, x) of (18), (25) advance by the second-order Adams-Bashforth rule
-  (forward Euler on the first step).
+  (ub, x) of (18), (25) advance to t^{k+1} by the loop's integrator
+  (:func:`sim.controller.advance_controller`: Adams-Bashforth 2 for the sampled loop,
+  the L-stable ROS2 for the continuous one; both order 2).
 
-Stability: the explicit scheme is stable for dt < 2 / omega_max, omega_max the
+Stability: the explicit string scheme is stable for dt < 2 / omega_max, omega_max the
 largest natural frequency of the semi-discrete undamped string
 (:func:`stability_limit`; about dz / sqrt(T/m), the CFL limit, for the paper's
-plant).  A run with dt at or above it is refused before it starts.
+plant).  A run with dt at or above it is refused before it starts.  The controller
+states have their own, usually far smaller, limit under the explicit step; the sampled
+loop checks it at every level (:mod:`sim.controller`) and stops with STATUS_STIFF.
 
 p_tt'(s,t) in mu (20)
 ---------------------
