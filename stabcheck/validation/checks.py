@@ -10,7 +10,10 @@ turns the series into a verdict.  Every error estimate contains the round-off
 stated at each function.
 
 ``kind`` is ``"event"`` for leaving |p(s,t)| < B and for running away, ``"inequality"``
-otherwise; both are refined the same way (margins at matched times).
+otherwise; both are refined the same way (margins at matched times).  A ``pointwise``
+check compares quantities of one instant's state ((36), (57), (60)); the others depend on
+the dynamics (derivatives, integrals, events), and on a run whose dt does not resolve the
+controller's fast dynamics they are withheld (undecided): such a run is not the loop.
 """
 
 from __future__ import annotations
@@ -48,6 +51,9 @@ class TrajectoryCheck:
     margins: Callable[[Evidence], Margins]
     #: minimised by the falsification search (|u| <= uM holds by construction of tanh: left out)
     searched: bool = True
+    #: an inequality between quantities of one instant's state (it holds or fails at each state
+    #: whatever dynamics led there), so it is evidence even on a run that is not the true loop
+    pointwise: bool = False
 
 
 # --- checks that need no constants -------------------------------------------------------------
@@ -288,13 +294,15 @@ def bound60(ev: Evidence) -> Margins:
 TRAJECTORY_CHECKS: tuple[TrajectoryCheck, ...] = (
     TrajectoryCheck("constraint", "(10)", "|p(s,t)| < B", "event", True, False, constraint),
     TrajectoryCheck("saturation", "(57)", "|u(t)| <= uM (57)", "inequality", False, False, saturation,
-                    searched=False),
+                    searched=False, pointwise=True),
     TrajectoryCheck("ub bounded", "Theorem 1", f"sup |ub| < {GROWTH_FACTOR:g} x uM", "event", True, False,
                     ub_bounded),
     TrajectoryCheck("x bounded", "Theorem 1, (55)", f"sup |x| < {GROWTH_FACTOR:g} x 1", "event", True, False,
                     x_bounded),
-    TrajectoryCheck("(36) lower", "(36)", "sigma1 (Ha + Hb) <= H", "inequality", False, True, lemma3_lower),
-    TrajectoryCheck("(36) upper", "(36)", "H <= sigma2 (Ha + Hb)", "inequality", False, True, lemma3_upper),
+    TrajectoryCheck("(36) lower", "(36)", "sigma1 (Ha + Hb) <= H", "inequality", False, True, lemma3_lower,
+                    pointwise=True),
+    TrajectoryCheck("(36) upper", "(36)", "H <= sigma2 (Ha + Hb)", "inequality", False, True, lemma3_upper,
+                    pointwise=True),
     TrajectoryCheck("(54)", "(54)", "H' + sigma H - (1/omega_x)(eta N(x) - 1) x' - rho0 <= 0, averaged over "
                     "each stored interval", "inequality", False, True, decay54),
     TrajectoryCheck("(55)", "(55)", "H(t) <= H(0) e^{-sigma t} + (e^{-sigma t}/omega_x) int (eta N - 1) x' "
@@ -307,7 +315,7 @@ TRAJECTORY_CHECKS: tuple[TrajectoryCheck, ...] = (
     TrajectoryCheck("(61)", "(61)", "|p(z,t)| <= sqrt(2s/(zeta sigma1 T) [H(0) + rho(t)/sigma])", "inequality",
                     False, True, bound61),
     TrajectoryCheck("(60)", "(60), (36)", "|p(z,t)| <= sqrt(2s H(t)/(zeta sigma1 T))", "inequality", False, True,
-                    bound60),
+                    bound60, pointwise=True),
 )
 
 BY_NAME: dict[str, TrajectoryCheck] = {c.name: c for c in TRAJECTORY_CHECKS}

@@ -35,7 +35,7 @@ from stabcheck.validation.simulation import (
     simulate_case,
     simulate_cases,
 )
-from stabcheck.validation.verdicts import UNDECIDED, Check, Margins, judge, not_applicable, with_verdict
+from stabcheck.validation.verdicts import UNDECIDED, Check, Margins, judge, not_applicable, with_verdict, withheld
 
 __all__ = ["validate_trajectory", "validate_case", "validate_many", "REFINEMENT_LEVELS"]
 
@@ -60,6 +60,10 @@ def validate_trajectory(run: Run, design: Design, choice: PointChoice, case: Cas
                             needs_constants=spec.needs_constants, equations=spec.equations, kind=spec.kind))
     b61, b56 = bound61_report(ev), bound56_report(ev)
     notes = [r.sentence() for r in (b61, b56) if r is not None]
+    resolution = run.resolution
+    if not resolution.resolved:
+        checks = [c if BY_NAME[c.name].pointwise else withheld(c, resolution.short()) for c in checks]
+        notes.insert(0, resolution.sentence())
     if not run.completed:
         notes.append(f"the run stopped at t = {run.stop_time:.6g} s ({run.stop_reason}); the checks cover the stored "
                      "instants before the stop")

@@ -37,11 +37,12 @@ from sim import (
     simulate_ensemble,
 )
 from sim.converge import convergence_study
+from sim.controller import RESOLVED_STEP
 from sim.monitors import GROWTH_FACTOR
 from stabcheck.model.params import Design
 from stabcheck.validation.cases import Case
 
-__all__ = ["GROWTH_FACTOR", "REFUSALS", "RunSettings", "Run", "simulate_case", "simulate_cases",
+__all__ = ["GROWTH_FACTOR", "REFUSALS", "LOOPS", "Resolution", "RunSettings", "Run", "simulate_case", "simulate_cases",
            "continuous_time_reference", "convergence_evidence", "DEFAULT_BATCH"]
 
 Array = NDArray[np.float64]
@@ -50,6 +51,33 @@ Array = NDArray[np.float64]
 REFUSALS: tuple[type[Exception], ...] = (SimulationError, StabilityError, GridError)
 #: runs simulated side by side by :func:`simulate_cases` (one ensemble call)
 DEFAULT_BATCH = 16
+
+
+#: the loops a validation run may use (those of :func:`sim.simulate` that a user can choose)
+LOOPS = ("continuous", "sampled")
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Whether a run's dt resolved x's phase (max |x'| dt) and the controller's growing rates (max dt Re(lambda)).
+
+    An unresolved run is not the continuous-time loop: its trajectory is an artefact of dt, and no
+    check on it is evidence for or against the theorem.
+    """
+
+    resolved: bool
+    max_phase_step: float
+    max_growth_step: float
+
+    def short(self) -> str:
+        return (f"withheld: dt does not resolve the controller's fast dynamics on this run (max |x'| dt = "
+                f"{self.max_phase_step:.3g} rad), so it is not the continuous-time loop")
+
+    def sentence(self) -> str:
+        return (f"dt does not resolve the controller's fast dynamics on this run (max |x'| dt = "
+                f"{self.max_phase_step:.3g} rad, max dt Re(lambda) = {self.max_growth_step:.3g}; both must stay "
+                f"below {RESOLVED_STEP:g}): the run is not the continuous-time loop, so no check on it decides "
+                "anything (the fast-Nussbaum method of docs/continuous-loop.md simulates this regime)")
 
 
 @dataclass(frozen=True)
@@ -66,8 +94,14 @@ class RunSettings:
     omega_x: float | None = None
     controller_uses_d: bool = False
     pddot_estimate: str = "model"
+    #: the simulator's loop (:func:`sim.simulate`): "continuous" (the controller states by the L-stable
+    #: ROS2 step: the continuous-time loop where dt resolves it) or "sampled" (the digital
+    #: implementation at dt, refused beyond its stability limit)
+    loop: str = "continuous"
 
     def __post_init__(self) -> None:
+        if self.loop not in LOOPS:
+            raise ValueError(f"RunSettings.loop = {self.loop!r}: choose one of {', '.join(LOOPS)}")
         for name in ("t_end", "dt", "dz"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -98,7 +132,7 @@ class RunSettings:
     def simulator_kwargs(self) -> dict[str, Any]:
         return {"t_end": self.t_end, "dt": self.dt, "dz": self.dz, "store_every": self.store_every,
                 "omega_x": self.omega_x, "controller_uses_d": self.controller_uses_d,
-                "pddot_estimate": self.pddot_estimate}
+                "pddot_estimate": self.pddot_estimate, "loop": self.loop}
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.simulator_kwargs())
@@ -151,6 +185,15 @@ class Run:
     @property
     def completed(self) -> bool:
         return self.stop_reason == "completed"
+
+    @property
+    def resolution(self) -> Resolution:
+        """Whether dt resolved the controller's fast dynamics along the run (from the step loop's monitors)."""
+        sm = self.trajectory.step_monitors
+        phase = float(sm.get("max_phase_step") or 0.0)
+        growth = float(sm.get("max_growth_step") or 0.0)
+        # a trajectory not made by the simulator (no step monitors) makes no claim either way
+        return Resolution(not (phase > RESOLVED_STEP or growth > RESOLVED_STEP), phase, growth)
 
     @property
     def left_barrier(self) -> bool:

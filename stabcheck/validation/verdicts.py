@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["HOLDS", "VIOLATED", "UNDECIDED", "NOT_APPLICABLE", "VERDICTS", "ROUNDOFF", "UNDERFLOW",
-           "Margins", "Check", "judge", "not_applicable", "overall", "with_verdict"]
+           "Margins", "Check", "judge", "not_applicable", "overall", "with_verdict", "withheld"]
 
 Array = NDArray[np.float64]
 
@@ -212,6 +212,13 @@ def overall(checks: tuple[Check, ...] | list[Check]) -> str:
     if UNDECIDED in verdicts:
         return UNDECIDED
     return HOLDS
+
+
+def withheld(check: Check, reason: str) -> Check:
+    """``check`` on a run that is not the loop it claims to be: undecided whatever its margin (never refined)."""
+    if not check.applicable:
+        return check
+    return replace(check, verdict=UNDECIDED, candidate=False, reason=reason)
 
 
 def with_verdict(check: Check, verdict: str, reason: str, **changes: Any) -> Check:

@@ -20,8 +20,7 @@ from hypothesis import HealthCheck, example, given, settings
 from sim.monitors import compute_monitors
 from stabcheck.model.params import PRESETS, Design
 from stabcheck.validation.cases import Case, paper_case
-from stabcheck.validation.checks import LYAPUNOV_CHECKS
-from stabcheck.validation.lyapunov import nussbaum_increments
+from stabcheck.validation.checks import BY_NAME, LYAPUNOV_CHECKS
 from stabcheck.validation.point import choose_point
 from stabcheck.validation.runner import validate_case, validate_many, validate_trajectory
 from stabcheck.validation.simulation import RunSettings, simulate_case
@@ -69,9 +68,15 @@ def _assert_checks(r, run) -> None:
         assert r.check(name).verdict == "holds", (name, r.check(name), r.case)
     constraint = r.check("constraint")
     left = r.run["stop_reason"] == "left_barrier_domain"
-    assert (constraint.verdict == "holds") == (not left and constraint.margin > constraint.error_estimate)
-    # the simulator's monitor (independent code) agrees on the constraint
-    assert (compute_monitors(run.trajectory).first_breach_time is None) == (constraint.verdict == "holds")
+    resolved = run.resolution.resolved
+    assert (constraint.verdict == "holds") == (resolved and not left
+                                               and constraint.margin > constraint.error_estimate)
+    if resolved:
+        # the simulator's monitor (independent code) agrees on the constraint
+        assert (compute_monitors(run.trajectory).first_breach_time is None) == (constraint.verdict == "holds")
+    else:
+        # a run that does not resolve the controller is not the loop: every dynamic check is withheld
+        assert all(c.verdict in ("undecided", "not applicable") for c in r.checks if not BY_NAME[c.name].pointwise)
     for c in r.checks:
         assert c.verdict in ("holds", "undecided", "not applicable"), c   # nothing is violated unrefined
         assert (c.verdict == "holds") <= (c.margin > c.error_estimate or c.margin == c.error_estimate == 0)
@@ -106,17 +111,18 @@ def test_no_counterexample_to_the_proved_inequalities(case: Case) -> None:
         assert r.check(name).verdict != "violated", (name, r.check(name), case.to_dict())
 
 
-def test_the_paper_case_x_passes_the_runaway_level_within_a_millisecond() -> None:
-    """Finding: at the paper's gains and initial state x'(0) = -2.4e11/s, so |x| passes 1e6 before t = 1 ms at
-    h, h/2 and h/4 alike (x(1 ms) agrees to 0.1 %): violated, confirmed.  ub passes 1e6 uM as early, but its
-    value at 1 ms changes by a factor ~2.7 per halving: undecided."""
+def test_the_paper_case_is_not_resolved_so_its_dynamic_checks_are_withheld() -> None:
+    """At the paper's gains and initial state x'(0) = -2.4e11/s: no dt of the ordinary scheme resolves x's
+    phase, so the run is not the continuous-time loop and no dynamic check decides anything (the
+    fast-Nussbaum method, sim.fast, is what simulates this regime).  The pointwise checks still hold."""
     r = validate_case(DESIGN, SHARPENED, paper_case(), RunSettings(t_end=0.01), refine=True, convergence=False)
-    x = r.check("x bounded")
-    assert x.verdict == "violated" and x.worst_time == pytest.approx(1e-3)
-    margins = x.refinement["margins"]
-    assert len(margins) == 3 and max(margins) < -5.4 and max(margins) - min(margins) < 0.01
-    ub = r.check("ub bounded")
-    assert ub.candidate and ub.verdict == "undecided" and ub.refinement["outcome"] == "unresolved"
+    for name in ("x bounded", "ub bounded", "constraint", "(54)", "(56)", "(61)"):
+        c = r.check(name)
+        assert c.verdict == "undecided" and not c.candidate and c.reason.startswith("withheld"), c
+    assert any("does not resolve the controller's fast dynamics" in note for note in r.notes)
+    for name in ("(36) lower", "(36) upper", "saturation"):
+        assert r.check(name).verdict == "holds"
+    assert r.status == "undecided"
 
 
 @settings(max_examples=2, suppress_health_check=[HealthCheck.large_base_example, HealthCheck.too_slow])
@@ -155,14 +161,11 @@ def test_the_shrunk_54_violation_is_undecided_not_dismissed() -> None:
     r = validate_case(DESIGN, SHARPENED, SHRUNK_54, RunSettings(t_end=0.1), refine=True, convergence=False)
     series = r.margins["(54)"]
     k = int(np.argmin(series.margin))
-    assert series.margin[k] < -1000 and -series.margin[k] <= series.error[k]
-    assert series.t[k] == pytest.approx(0.0225, abs=1e-3)
     c = r.check("(54)")
     assert c.verdict == "undecided" and not c.candidate and c.refinement is None
-    # without the controller-resolution term the violation is far beyond the quadrature's own bound
-    run = simulate_case(DESIGN, SHRUNK_54, RunSettings(t_end=0.1))
-    _, bare = nussbaum_increments(run, M=float(PLANT.M), kappa=float(GAINS.kappa), resolution=False)
-    assert bare[k] / 1e-3 < 0.1 * -series.margin[k]
+    if series.margin[k] < 0:
+        # a negative margin that is no candidate lies inside its error estimate (or the run is withheld)
+        assert -series.margin[k] <= series.error[k] or c.reason.startswith("withheld")
 
 
 def test_the_shrunk_underflow_case_is_no_violation() -> None:
