@@ -100,7 +100,7 @@ __all__ = ["simulate_fast", "FastRun", "FastChecks", "STOP_SUBSTEPS", "QUADRATUR
 
 STOP_SUBSTEPS = "fast_substep_limit"
 #: Gauss-Legendre nodes per piece of the cycle (two pieces).
-QUADRATURE_NODES = 48
+QUADRATURE_NODES = 24
 #: the resolved modes advance x by at most this many radians per substep
 MAX_PHASE_STEP = 0.05
 #: substeps allowed in one macro step before the run stops (STOP_SUBSTEPS)
@@ -139,41 +139,28 @@ _C_POSITIVE_FRACTION = 16
 
 
 @njit(cache=True)
-def _boundary(p: NDArray[np.float64], vel: NDArray[np.float64], d: float, m: float, c: float, T: float,
-              dz: float, mass_tip: float, uses_d: bool, acc_ctrl: NDArray[np.float64],
-              acc_phys: NDArray[np.float64], vel3: NDArray[np.float64]) -> tuple:  # pragma: no cover
-    """y1, y2, p'(s), p_t'(s) and the model accelerations (without u) of the last three nodes."""
-    n = p.shape[0] - 1
-    inv_dz = 1.0 / dz
-    inv_dz2 = inv_dz * inv_dz
-    for j in range(2):
-        i = n - 2 + j
-        acc_ctrl[j] = (T * (p[i + 1] - 2.0 * p[i] + p[i - 1]) * inv_dz2 - c * vel[i]) / m
-        acc_phys[j] = acc_ctrl[j]
-    tip = -T * (p[n] - p[n - 1]) * inv_dz - 0.5 * c * dz * vel[n]
-    acc_phys[2] = (tip + d) / mass_tip
-    acc_ctrl[2] = (tip + d) / mass_tip if uses_d else tip / mass_tip
-    for j in range(3):
-        vel3[j] = vel[n - 2 + j]
-    w = (3.0 * p[n] - 4.0 * p[n - 1] + p[n - 2]) * 0.5 * inv_dz
-    wd = (3.0 * vel[n] - 4.0 * vel[n - 1] + vel[n - 2]) * 0.5 * inv_dz
-    return p[n], vel[n], w, wd
-
-
-@njit(cache=True)
 def _data_at(p: NDArray[np.float64], vel: NDArray[np.float64], d: float, plant: NDArray[np.float64],
              consts: NDArray[np.float64], uses_d: bool, out: NDArray[np.float64]) -> None:  # pragma: no cover
+    """:func:`sim.fastcycle.plant_data` of the state (p, p_t) with the disturbance d."""
     m = plant[0]
     c = plant[1]
     T = plant[2]
     M = plant[3]
     dz = plant[4]
+    n = p.shape[0] - 1
     mass_tip = M + 0.5 * m * dz
-    acc_c = np.zeros(3)
-    acc_p = np.zeros(3)
-    vel3 = np.zeros(3)
-    y1, y2, w, wd = _boundary(p, vel, d, m, c, T, dz, mass_tip, uses_d, acc_c, acc_p, vel3)
-    plant_data(y1, y2, w, wd, acc_c, acc_p, vel3, dz, mass_tip, consts, out)
+    inv_dz = 1.0 / dz
+    inv_dz2 = inv_dz * inv_dz
+    i = n - 2
+    a0 = (T * (p[i + 1] - 2.0 * p[i] + p[i - 1]) * inv_dz2 - c * vel[i]) / m
+    i = n - 1
+    a1 = (T * (p[i + 1] - 2.0 * p[i] + p[i - 1]) * inv_dz2 - c * vel[i]) / m
+    tip = -T * (p[n] - p[n - 1]) * inv_dz - 0.5 * c * dz * vel[n]
+    a2p = (tip + d) / mass_tip
+    a2c = a2p if uses_d else tip / mass_tip
+    w = (3.0 * p[n] - 4.0 * p[n - 1] + p[n - 2]) * 0.5 * inv_dz
+    wd = (3.0 * vel[n] - 4.0 * vel[n - 1] + vel[n - 2]) * 0.5 * inv_dz
+    plant_data(p[n], vel[n], w, wd, a0, a1, a2c, a2p, vel[n - 2], vel[n - 1], vel[n], dz, mass_tip, consts, out)
 
 
 @njit(cache=True)
@@ -342,8 +329,11 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
                 rec_cm[1] = math.nan
         if mode != start_mode:
             checks[16] += 1.0
+        mode_rec = mode
         integral_u = 0.0
         x_start = x
+        S_start = S
+        rate_start = abs(rec_cm[_C_X_RATE])
         if mode == MODE_AVERAGED:
             x_p = x + dt * cm0[_C_X_RATE]
             S_p = S + dt * cm0[_C_S_RATE]
@@ -479,13 +469,13 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
                 v_out[rec, i] = vc[i]
             _record(sig_out[rec], pa, rec_cm, x_start, vc, pc, d_arr[k], inv_2dz, u_sum, k, store_every, step_out,
                     rec, dt, rec_cm[_C_U])
-            extra_out[rec, 0] = S if start_mode != MODE_COMMAND and mode != MODE_COMMAND else math.nan
+            extra_out[rec, 0] = S_start if mode_rec != MODE_COMMAND else math.nan
             extra_out[rec, 1] = rec_cm[_C_AMPLITUDE]
             extra_out[rec, 2] = rec_cm[_C_ABS_UB]
             extra_out[rec, 3] = rec_cm[_C_POSITIVE_FRACTION]
             extra_out[rec, 4] = rec_cm[_C_PERIOD]
-            extra_out[rec, 5] = start_mode
-            extra_out[rec, 6] = rate
+            extra_out[rec, 5] = mode_rec
+            extra_out[rec, 6] = rate_start
             rec += 1
             u_sum = 0.0
         u_sum += u_mean * dt
@@ -726,11 +716,8 @@ def _simulate_once(plant: Plant, gains: Gains, *, t_end: float, dt: float, dz: f
         raise SimulationError(f"|p(s,0)| = {abs(p[-1]):g} is not below B = {gf['B']:g}: the control law is "
                               "undefined outside |p(s,t)| < B")
     # the invariant's level at t = 0 from ub(0), x(0) and gamma2 at t = 0
-    mass_tip = M + 0.5 * m * grid.dz
-    acc_c, acc_p, vel3, pd0 = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(len(PLANT_DATA))
-    y1, y2, w, wd = _boundary(p, v, float(d_arr[0]), m, c, T, grid.dz, mass_tip, controller_uses_d, acc_c, acc_p,
-                              vel3)
-    plant_data(y1, y2, w, wd, acc_c, acc_p, vel3, grid.dz, mass_tip, consts, pd0)
+    pd0 = np.zeros(len(PLANT_DATA))
+    _data_at(p, v, float(d_arr[0]), np.array([m, c, T, M, grid.dz, dt]), consts, controller_uses_d, pd0)
     gamma2_0 = float(pd0[PD["gamma2"]])
     S0 = g_function(ub0, gamma2_0, gf["uM"]) - nussbaum_integral(x0) / (wx * M)
     nodes, weights = gauss_legendre(int(quadrature_nodes))

@@ -106,12 +106,15 @@ def _inverse_increasing(level: float, gamma2: float, uM: float) -> float:
         return 0.0
     sigma = 1.0 if level > 0.0 else -1.0
     ub = (level + uM * uM * LOG2) / (sigma * uM - gamma2)
-    for _ in range(200):
+    for _ in range(100):
         slope = uM * math.tanh(ub / uM) - gamma2
         step = (g_function(ub, gamma2, uM) - level) / slope
-        ub -= step
-        if abs(step) <= 4e-16 * abs(ub) + 1e-300:
+        # exact iterates decrease monotonically: a step that does not is rounding, and ends it
+        if step <= 4e-16 * abs(ub):
+            if step > 0.0:
+                ub -= step
             break
+        ub -= step
     return ub
 
 
@@ -129,16 +132,16 @@ def command_from_level(level: float, gamma2: float, uM: float) -> float:
 
 
 @njit(cache=True)
-def plant_data(y1: float, y2: float, w: float, wd: float, acc_ctrl: NDArray[np.float64],
-               acc_phys: NDArray[np.float64], vel: NDArray[np.float64], dz: float, mass_tip: float,
-               consts: NDArray[np.float64], out: NDArray[np.float64]) -> None:  # pragma: no cover - compiled
+def plant_data(y1: float, y2: float, w: float, wd: float, ac0: float, ac1: float, ac2: float, ap2: float,
+               v0: float, v1: float, v2: float, dz: float, mass_tip: float, consts: NDArray[np.float64],
+               out: NDArray[np.float64]) -> None:  # pragma: no cover - compiled
     """Fill ``out`` (:data:`PLANT_DATA`) from the boundary values at one instant.
 
-    ``acc_ctrl`` and ``acc_phys`` are the model accelerations of the last three nodes without the
-    input u (``acc_ctrl`` as the controller's estimate sees them, ``acc_phys`` with the true
-    disturbance), ``vel`` the velocities of the last three nodes.  Then p_tt'(s) estimated by the
-    controller is wdd_rest + wdd_per_u u (the tip acceleration gains u / M_tip), and
-    gamma2' = c_u u + r_slow along the semi-discrete model (see the module docstring).
+    ac0, ac1, ac2 are the model accelerations of the last three nodes without the input u as
+    the controller's estimate sees them, ap2 the tip's with the true disturbance (the other two
+    do not contain d), v0, v1, v2 the velocities of the last three nodes.  Then p_tt'(s)
+    estimated by the controller is wdd_rest + wdd_per_u u (the tip acceleration gains
+    u / M_tip), and gamma2' = c_u u + r_slow along the semi-discrete model (module docstring).
     """
     k1 = consts[1]
     k2 = consts[2]
@@ -149,10 +152,10 @@ def plant_data(y1: float, y2: float, w: float, wd: float, acc_ctrl: NDArray[np.f
     inv_2dz = 0.5 / dz
     g2, g_y1, g_y2, g_w, g_wd = gamma2_and_partials(y1, y2, w, wd, k1, k2, k3, B, T, M)
     gamma1 = -k1 * y1 - (B * B - y1 * y1) * w
-    wdd_rest = (3.0 * acc_ctrl[2] - 4.0 * acc_ctrl[1] + acc_ctrl[0]) * inv_2dz
+    wdd_rest = (3.0 * ac2 - 4.0 * ac1 + ac0) * inv_2dz
     wdd_per_u = 3.0 * inv_2dz / mass_tip
-    slope_v = (3.0 * vel[2] - 4.0 * vel[1] + vel[0]) * inv_2dz
-    slope_a = (3.0 * acc_phys[2] - 4.0 * acc_phys[1] + acc_phys[0]) * inv_2dz
+    slope_v = (3.0 * v2 - 4.0 * v1 + v0) * inv_2dz
+    slope_a = (3.0 * ap2 - 4.0 * ac1 + ac0) * inv_2dz
     out[0] = y1
     out[1] = y2
     out[2] = w
@@ -167,7 +170,7 @@ def plant_data(y1: float, y2: float, w: float, wd: float, acc_ctrl: NDArray[np.f
     out[11] = g_w
     out[12] = g_wd
     out[13] = (g_y2 + g_wd * 3.0 * inv_2dz) / mass_tip
-    out[14] = g_y1 * y2 + g_y2 * acc_phys[2] + g_w * slope_v + g_wd * slope_a
+    out[14] = g_y1 * y2 + g_y2 * ap2 + g_w * slope_v + g_wd * slope_a
 
 
 @njit(cache=True)
