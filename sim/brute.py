@@ -86,7 +86,7 @@ def _brute_run(p: NDArray[np.float64], v: NDArray[np.float64], S: float, ub: flo
         u_int = 0.0
         while t < t_edge * (1.0 - 1e-15) and t_edge - t > 1e-300:
             if form == 0:
-                res = level_rates(S, x, 0.0, pd0, consts, 0.0, 0.0, mass_tip)
+                res = level_rates(S, x, 0.0, pd0, consts, 0.0, mass_tip)
                 ub = res[0]
                 u = res[1]
                 rate = abs(res[3])
@@ -114,18 +114,16 @@ def _brute_run(p: NDArray[np.float64], v: NDArray[np.float64], S: float, ub: flo
             _data_at(p, v, d1, plant, consts, uses_d, pd1)
             for j in range(n_pd):
                 pdm[j] = 0.5 * (pd0[j] + pd1[j])
-            slope = (pd1[8] - pd0[8]) / h
             x_old = x
             if form == 0:
-                S_n, x_n, q_n, du, _ = rk4_level_step(S, x, 0.0, h, pd0, pdm, pd1, consts, slope, slope, slope, u,
-                                                      mass_tip)
+                S_n, x_n, q_n, du, _ = rk4_level_step(S, x, 0.0, h, pd0, pdm, pd1, consts, u, mass_tip)
                 if math.isfinite(S_n) and math.isfinite(x_n):
                     S = S_n
                     x = x_n
                     u_int += du
                     g2 = pd1[8] + pd1[13] * q_n
                     if abs(g2) < LEVEL_FORM_LIMITS[0] * uM:
-                        ub = level_rates(S, x, q_n, pd1, consts, slope, u, mass_tip)[0]
+                        ub = level_rates(S, x, q_n, pd1, consts, u, mass_tip)[0]
                         form = 1
                 else:
                     form = 1

@@ -288,13 +288,9 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
         for j in range(n_pd):
             pd_e[j] = pd_k[j] if k == 0 else 2.0 * pd_k[j] - pd_prev[j]
         u_ref = u_prev
-        slope = (pd_e[8] - pd_k[8]) / dt
         for j in range(n_pd):
             pa[j] = pd_k[j]
             pb[j] = pd_e[j]
-        # the averaged S' uses gamma2' = slope + c_u (u - u_ref), as the resolved forms do
-        pa[14] = slope - pd_k[13] * u_ref
-        pb[14] = slope - pd_e[13] * u_ref
         start_mode = mode
         # the record of level k (state at t_k)
         if mode == MODE_AVERAGED:
@@ -319,7 +315,7 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
                 for j in range(n_cm):
                     rec_cm[j] = cm0[j]
         if mode == MODE_LEVEL:
-            ub = level_rates(S, x, 0.0, pa, consts, slope, u_ref, mass_tip)[0]
+            ub = level_rates(S, x, 0.0, pa, consts, u_ref, mass_tip)[0]
             if not math.isfinite(ub):
                 mode = MODE_COMMAND
                 ub = uM * math.atanh(max(-1.0 + 1e-12, min(1.0 - 1e-12, pa[8] / uM)))
@@ -359,7 +355,7 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
             tau = 0.0
             nsub = 0
             if mode == MODE_LEVEL:
-                rate = abs(level_rates(S, x, 0.0, pa, consts, slope, u_ref, mass_tip)[3])
+                rate = abs(level_rates(S, x, 0.0, pa, consts, u_ref, mass_tip)[3])
             else:
                 rate = abs(command_rates(ub, x, 0.0, pa, consts, mass_tip, u_ref)[1])
             while tau < dt * (1.0 - 1e-12):
@@ -370,11 +366,10 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
                 _interpolate(pa, pb, (tau + 0.5 * h) / dt, pmv)
                 _interpolate(pa, pb, (tau + h) / dt, p1v)
                 if mode == MODE_LEVEL:
-                    S_n, x_n, q_n, du, r0 = rk4_level_step(S, x, q, h, p0v, pmv, p1v, consts, slope, slope, slope,
-                                                           u_ref, mass_tip)
+                    S_n, x_n, q_n, du, r0 = rk4_level_step(S, x, q, h, p0v, pmv, p1v, consts, u_ref, mass_tip)
                     if not (math.isfinite(S_n) and math.isfinite(x_n)):
                         # the level form left its domain inside the substep: hand over to the command form
-                        ub = level_rates(S, x, q, p0v, consts, slope, u_ref, mass_tip)[0]
+                        ub = level_rates(S, x, q, p0v, consts, u_ref, mass_tip)[0]
                         if not math.isfinite(ub):
                             ub = uM * math.atanh(max(-1.0 + 1e-12, min(1.0 - 1e-12, (p0v[8] + p0v[13] * q) / uM)))
                         mode = MODE_COMMAND
@@ -385,7 +380,7 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
                     q = q_n
                     integral_u += du
                     g2e = p1v[8] + p1v[13] * q
-                    res = level_rates(S, x, q, p1v, consts, slope, u_ref, mass_tip)
+                    res = level_rates(S, x, q, p1v, consts, u_ref, mass_tip)
                     rate = abs(res[3]) if math.isfinite(res[3]) else rate
                     if abs(g2e) < LEVEL_FORM_LIMITS[0] * uM and math.isfinite(res[0]):
                         ub = res[0]
@@ -399,7 +394,7 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
                         S = g_function(ub, g2e, uM) - nussbaum_integral(x) * scale
                         mode = MODE_LEVEL
                         checks[16] += 1.0
-                        rate = abs(level_rates(S, x, q, p1v, consts, slope, u_ref, mass_tip)[3])
+                        rate = abs(level_rates(S, x, q, p1v, consts, u_ref, mass_tip)[3])
                 tau += h
                 nsub += 1
                 if nsub > max_substeps:
@@ -463,7 +458,7 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
             prev_sign = sgn
         checks[12] += u_mean * dt
         checks[11] = k + 1
-        if k % store_every == 0:
+        if k % store_every == 0 or k == n_steps:
             for i in range(n + 1):
                 p_out[rec, i] = pc[i]
                 v_out[rec, i] = vc[i]
@@ -526,7 +521,8 @@ def _record(rec: NDArray[np.float64], pd: NDArray[np.float64], cm: NDArray[np.fl
     rec[22] = cm[9]           # ub'
     rec[23] = cm[2]           # x'
     # u: the mean of the input over the stored interval ending here (at t = 0: its value there)
-    rec[24] = u_k if k == 0 else u_sum / (store_every * dt)
+    span = store_every if k % store_every == 0 else k % store_every
+    rec[24] = u_k if k == 0 else u_sum / (span * dt)
     step_out[r] = k
 
 

@@ -363,12 +363,14 @@ def _shifted_point(ub: float, pd: NDArray[np.float64], consts: NDArray[np.float6
 
 @njit(cache=True)
 def level_rates(S: float, x: float, q: float, pd: NDArray[np.float64], consts: NDArray[np.float64],
-                g2_base_rate: float, u_ref: float, mass_tip: float) -> tuple:  # pragma: no cover - compiled
+                u_ref: float, mass_tip: float) -> tuple:  # pragma: no cover - compiled
     """Phase-resolved right-hand side in the level form: (ub, u, S', x', q').
 
-    gamma2 = pd's gamma2 + c_u q, with q = int (u - u_ref) dt the tip's extra velocity times
-    M_tip; gamma2' = g2_base_rate + c_u (u - u_ref).  ub = G^{-1}(S + P(x)/(omega_x M)); NaN
-    rates when |gamma2| <= uM (the level form does not apply).
+    gamma2 = pd's gamma2 + c_u q, with q = int (u - u_ref) dt (the tip's velocity beyond what the
+    interpolated plant data assume, times M_tip; u_ref the input they assume);
+    gamma2' = c_u u + r_slow (:func:`plant_data`, the rate along the semi-discrete model) in S' of
+    (*), and ub = G^{-1}(S + P(x)/(omega_x M)).  NaN rates when |gamma2| <= uM (the level form
+    does not apply).
     """
     kappa = consts[0]
     uM = consts[5]
@@ -382,7 +384,7 @@ def level_rates(S: float, x: float, q: float, pd: NDArray[np.float64], consts: N
     if not math.isfinite(ub):
         return math.nan, math.nan, math.nan, math.nan, math.nan
     u, eta, v3, mu, epsbar, xdot, deps = _shifted_point(ub, pd, consts, dg2, q / mass_tip)
-    sdot = -kappa * ub * v3 - ub * (g2_base_rate + c_u * (u - u_ref))
+    sdot = -kappa * ub * v3 - ub * (pd[14] + c_u * u)
     return ub, u, sdot, xdot, u - u_ref
 
 
@@ -440,19 +442,19 @@ def ros2_step(ub: float, x: float, q: float, h: float, pd0: NDArray[np.float64],
 
 @njit(cache=True)
 def rk4_level_step(S: float, x: float, q: float, h: float, pd0: NDArray[np.float64], pd_mid: NDArray[np.float64],
-                   pd1: NDArray[np.float64], consts: NDArray[np.float64], rate0: float, rate_mid: float,
-                   rate1: float, u_ref: float, mass_tip: float) -> tuple:  # pragma: no cover - compiled
+                   pd1: NDArray[np.float64], consts: NDArray[np.float64], u_ref: float,
+                   mass_tip: float) -> tuple:  # pragma: no cover - compiled
     """One classical RK4 step of the level form (S, x, q) (:func:`level_rates`).
 
     Returns (S, x, q, int u dt by Simpson's rule on the stage inputs, |x'| at the start); NaN
     when a stage leaves the level form's domain.
     """
-    _, ua, sa, xa, qa = level_rates(S, x, q, pd0, consts, rate0, u_ref, mass_tip)
-    _, ub_, sb, xb, qb = level_rates(S + 0.5 * h * sa, x + 0.5 * h * xa, q + 0.5 * h * qa, pd_mid, consts, rate_mid,
-                                     u_ref, mass_tip)
-    _, uc, sc, xc, qc = level_rates(S + 0.5 * h * sb, x + 0.5 * h * xb, q + 0.5 * h * qb, pd_mid, consts, rate_mid,
-                                    u_ref, mass_tip)
-    _, ud, sd, xd, qd = level_rates(S + h * sc, x + h * xc, q + h * qc, pd1, consts, rate1, u_ref, mass_tip)
+    _, ua, sa, xa, qa = level_rates(S, x, q, pd0, consts, u_ref, mass_tip)
+    _, ub_, sb, xb, qb = level_rates(S + 0.5 * h * sa, x + 0.5 * h * xa, q + 0.5 * h * qa, pd_mid, consts, u_ref,
+                                     mass_tip)
+    _, uc, sc, xc, qc = level_rates(S + 0.5 * h * sb, x + 0.5 * h * xb, q + 0.5 * h * qb, pd_mid, consts, u_ref,
+                                    mass_tip)
+    _, ud, sd, xd, qd = level_rates(S + h * sc, x + h * xc, q + h * qc, pd1, consts, u_ref, mass_tip)
     S_new = S + h * (sa + 2.0 * sb + 2.0 * sc + sd) / 6.0
     x_new = x + h * (xa + 2.0 * xb + 2.0 * xc + xd) / 6.0
     q_new = q + h * (qa + 2.0 * qb + 2.0 * qc + qd) / 6.0
