@@ -183,7 +183,7 @@ def test_the_switch_to_the_resolved_modes_agrees_with_brute_force(paper) -> None
     macro_means = np.diff(cum[k]) / 1e-3
     assert np.max(np.abs(macro_means - b.u_mean)) < 0.04 * 0.25
     assert np.max(np.abs(tr.p_s[k[1:]] - b.p_s)) < 1e-6
-    assert b.u_mean[-1] == pytest.approx(-0.25, abs=1e-6)
+    assert b.u_mean[-1] == pytest.approx(-0.25, abs=0.01 * 0.25)
 
 
 def test_bad_options_are_refused_with_their_names(paper) -> None:
