@@ -177,7 +177,7 @@ class BruteResult:
 
 
 def brute_force(plant: Plant, gains: Gains, *, p: NDArray[np.float64], pdot: NDArray[np.float64], x: float,
-                t0: float, edges: NDArray[np.float64] | list[float], dz: float, S: float | None = None,
+                t0: float, edges: NDArray[Any] | list[float], dz: float, S: float | None = None,
                 ub: float | None = None, omega_x: float | None = None, disturbance: tuple[float, float] = (0.1, 2.0),
                 controller_uses_d: bool = False, phase_step: float = 0.05, h_max: float = 1e-6) -> BruteResult:
     """Brute force from the state (p, p_t, x and S or ub) at t0 to the last of ``edges``.

@@ -157,11 +157,11 @@ def ladder() -> tuple[dict[str, Any], FastRun]:
     runs = {}
     for dt, dz in ((1e-4, 0.05), (5e-5, 0.05), (2.5e-5, 0.05), (1e-4, 0.025), (1e-4, 0.0125), (5e-5, 0.025)):
         runs[(dt, dz)] = simulate_fast(PLANT, GAINS, t_end=20.0, dt=dt, dz=dz, store_every=int(round(1e-3 / dt)))
-    out = {"runs": [_summary(r) for r in runs.values()]}
+    out: dict[str, Any] = {"runs": [_summary(r) for r in runs.values()]}
     # differences of the tip over the common stored instants up to the earliest stop
     pairs = [((1e-4, 0.05), (5e-5, 0.05)), ((5e-5, 0.05), (2.5e-5, 0.05)), ((1e-4, 0.05), (1e-4, 0.025)),
              ((1e-4, 0.025), (1e-4, 0.0125)), ((1e-4, 0.05), (5e-5, 0.025))]
-    diffs = []
+    diffs: list[dict[str, Any]] = []
     for a, b in pairs:
         ta, tb = runs[a].trajectory, runs[b].trajectory
         t_stop = min(ta.t[-1], tb.t[-1])
