@@ -1,4 +1,4 @@
-"""The continuous-time closed loop in the fast Nussbaum regime: an averaged multirate method.
+"""The continuous-time closed loop in the fast Nussbaum regime: a multirate method.
 
 The problem
 -----------
@@ -8,46 +8,64 @@ string's fastest mode (on the default grid) has omega_max = 282 rad/s.  No macro
 resolves the phase of x; stepping (18), (25) with a step of 1e-4 s samples the phase at
 random, and single runs do not converge in dt or dz.
 
-The method
-----------
-Scale separation.  The fast cycle (period 2.6e-11 s at the paper's initial state) is
-shorter than the string's fastest period by a factor of order 1e9.  Over one cycle the
-plant is frozen to relative accuracy period * omega_max; the tip's response to the
-switching input (a velocity of order uM period / M_tip) is kept only through its one
-secular effect, the drift c_u <ub u> of the invariant (see :mod:`sim.fastcycle`).
+Assumptions
+-----------
+* Scale separation: the fast cycle (period 2.6e-11 s at t = 0) is shorter than the string's
+  fastest period by a factor of order 1e9, so over one cycle the plant is frozen to relative
+  accuracy period * omega_max.  The tip's response to the switching input (a velocity of
+  order uM period / M_tip) is kept only through its one secular effect, the drift -c_u <ub u>
+  of the invariant (:mod:`sim.fastcycle`).
+* With the plant frozen and |gamma2| > uM (v3 of one sign), ub is slaved to the phase of x on
+  the level set of S = G(ub) - P(x)/(omega_x M): ub = G^{-1}(S + P(x)/(omega_x M)), and the
+  averaged (first-order averaging in the phase) slow system is
 
-Frozen-plant cycle.  With the plant frozen, ub is slaved to the phase of x on the level set
-of S = G(ub) - P(x)/(omega_x M): ub = G^{-1}(S + P(x)/(omega_x M)), valid while |gamma2| > uM
-(v3 of one sign).  The averaged (first-order averaging in the phase) slow system is
+      d x / dt = <x'>,    d S / dt = <S'> = <-kappa ub v3 - ub (c_u u + r)>,    u_bar = <u>,
 
-    d x / dt = <x'>,    d S / dt = <S'> = <-kappa ub v3 - ub (c_u u + r)>,    u_bar = <u>,
+  with <.> the time mean over one cycle at the present (S, |x|, plant)
+  (:func:`sim.fastcycle.cycle_means`).  Its error is relative: the change of S over R and of
+  x^2 per cycle, O(period |<S'>| / R) and O(4 pi/|x|).
 
-with <.> the time mean over one cycle at the present (S, |x|, plant)
-(:func:`sim.fastcycle.cycle_means`).  Averaging error: relative (change of S and of x^2
-per cycle), i.e. O(period * |<S'>|/R) and O(4 pi/|x|), both checked below.
+Modes (chosen at the start of every macro step; :data:`MODES`)
+--------------------------------------------------------------
+* ``averaged`` while the limits of :data:`CHECK_LIMITS` hold: (x, S) by Heun's rule
+  (explicit trapezoid) on the averaged system, plant data at t^k and their linear
+  extrapolation to t^{k+1}; the input's interval mean is the trapezoid of the cycle means.
+* ``resolved_level`` where the cycle is too slow for the averaging (near |gamma2| = uM the
+  period grows like 1/v3^2): (S, x, q) by RK4 at substeps with |x'| h <= ``max_phase_step``
+  (0.05 rad), plant data interpolated over the step, q = int (u - u_ref) dt the tip's response
+  to the input beyond what the interpolation assumes (it shifts gamma2 by c_u q).
+* ``resolved_command`` where |gamma2| is near or below uM and G is not invertible (the
+  Nussbaum gain can lock: x' ~ v3^2 vanishes where u = gamma2): (ub, x, q) by ROS2
+  (linearly implicit, L-stable: the relaxation of ub, at rates up to N |d eps_bar/d ub| ~ 1e26
+  per second, is taken in one step), same substeps.
+* The phase of x is not a result of the averaged mode (it would need |x| ~ 4e10 to absolute
+  accuracy << 1 rad).  At a hand-over to a resolved mode the phase is either that of the
+  averaged x (``phase_seed=None``) or drawn from the cycle's own time distribution
+  (:func:`sim.fastcycle.sample_phase`); ensembles over seeds show what it decides.
 
-Macro step (dt; string by the existing explicit scheme of :mod:`sim.scheme`):
-
+Macro step (dt; the string by the leapfrog of :mod:`sim.scheme`, second order)
+----------------------------------------------------------------------------
 1. plant data at t^k (boundary values, gamma2 and partials, model accelerations without u)
    from p^k and the second-order backward velocity (3 p^k - 4 p^{k-1} + p^{k-2}) / (2 dt)
-   (the given p_t(z,0) at k = 0), so that they need no input of level k;
-2. the string advances p^k -> p^{k+1} with the tip force u_bar^k + d^k, u_bar^k the cycle
-   mean at (S^k, x^k, plant^k) (the scheme's leapfrog, second order);
-3. (x, S) advance from t^k to t^{k+1} by Heun's rule (explicit trapezoid, second order) on
-   the averaged system, with the plant data of t^k and t^{k+1};
-4. the input's interval mean over [t^k, t^{k+1}] is (u_bar^k + u_bar^{k+1}) / 2 (trapezoid).
+   (the given p_t(z,0) at k = 0), so that they need no input of level k; gamma2's rate is
+   c_u u + r_slow along the semi-discrete model (not differences of the data, whose
+   extrapolation jumps at step boundaries and would cost an order);
+2. the fast states advance over [t^k, t^{k+1}] in their mode, giving the exact mean u_bar of
+   the input over the interval (stored as ``u``);
+3. the string advances p^k -> p^{k+1} with the tip force (u_bar^{k-1/2} + u_bar^{k+1/2}) / 2 + d^k,
+   the second-order approximation of the hat-weighted mean that the leapfrog's second
+   difference integrates.
 
-Order: second in dt and dz for the slow variables (tip, S/R, u_bar, log|x|), plus the
-averaging error above (O(1e-7) relative at the paper's state).  The phase of x is not a
-result: x is carried to relative accuracy, but its phase would need |x| (up to 1e12) to
-absolute accuracy << 1 rad; signals that depend on the phase (ub, N, eps, ...) are
-reported as cycle means.
+Order: second in dt and dz for the slow variables (tip, S/R, u_bar, |x|) while the averaged
+mode runs, plus the averaging error (relative 1e-7 at the paper's state; the substeps of the
+resolved modes are second (ROS2) and fourth (RK4) order in the phase step).  Signals that
+depend on the phase (ub, N, eps, ...) are stored as cycle means in the averaged mode.
 
-Assumption checks (every step; :class:`FastChecks`): cycles per macro step (>> 1),
-fast frequency over omega_max (>> 1), |gamma2|/uM (> 1), x' of one sign on the cycle,
-relative drift of S per cycle and relative growth of x^2 per cycle (<< 1, after the first
-step, which starts at x = 0).  A cycle the averaging does not cover (|gamma2| <= uM or x'
-vanishing on it) stops the run with ``stop_reason`` ``"fast_averaging_invalid"``.
+Checks (every step; :class:`FastChecks`): the fast frequency over omega_max, the drift of S
+per cycle, the growth of x^2 per cycle and |gamma2|/uM over the averaged steps; the steps
+of each mode, the first failure of the averaging, the first step of the command form and
+of a locked x (|x'| dt < 0.01 rad); the run stops (``"fast_substep_limit"``) if a macro step
+would need more than :data:`MAX_SUBSTEPS` substeps.
 """
 
 from __future__ import annotations
