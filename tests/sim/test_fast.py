@@ -26,6 +26,7 @@ from sim.fastcycle import (
     nussbaum_integral,
     rk4_level_step,
     ros2_step,
+    sample_phase,
 )
 from sim.grid import Grid
 from sim.run import SimulationError
@@ -205,3 +206,39 @@ def test_a_run_to_the_barrier_says_so(paper) -> None:
                         pdot0=lambda z: 0.2 * z)
     assert run.trajectory.stop_reason == STOP_BARRIER
     assert np.all(np.abs(run.trajectory.p_s) < 0.12)
+
+
+def test_refinement_sets_the_converged_flag(paper) -> None:
+    """``refine=True`` repeats the run at dt/2, dz/2 and compares the phase-independent quantities."""
+    plant, gains = paper
+    run = simulate_fast(plant, gains, t_end=0.05, dt=1e-4, dz=0.05, refine=True)
+    diffs = run.checks.refinement
+    assert set(diffs) == {"tip", "u", "log_abs_x", "level"}
+    assert run.checks.converged is True
+    assert all(0.0 <= v < 1e-2 for v in diffs.values())
+    strict = simulate_fast(plant, gains, t_end=0.05, dt=1e-4, dz=0.05, refine=True, rtol=1e-12)
+    assert strict.checks.converged is False
+
+
+@given(fraction=st.floats(0.0, 1.0, **finite))
+def test_a_drawn_phase_moves_x_by_at_most_half_a_turn(fraction: float) -> None:
+    """The hand-over keeps |x| (to relative 1e-10 at |x| = 4e10) and only chooses its phase."""
+    pd = paper_data(0.04, -0.12)
+    x = -3.8725e10
+    new = sample_phase(0.3 * x * x / 2.0, x, pd, CONSTS, fraction, 256)
+    assert abs(new - x) <= math.pi + 1e-3
+
+
+def test_drawn_phases_follow_the_time_the_cycle_spends_there() -> None:
+    """Phases drawn at uniform fractions of the cycle's time reproduce its mean input."""
+    pd = paper_data(0.06, -0.1)
+    x, S = -2.0e6, 0.04 * 2.0e6 ** 2 / 2.0
+    nodes, weights = gauss_legendre(24)
+    means = np.zeros(len(CYCLE_MEANS))
+    cycle_means(S, x, pd, CONSTS, nodes, weights, means)
+    inputs = []
+    for fraction in (np.arange(400) + 0.5) / 400:
+        xs = sample_phase(S, x, pd, CONSTS, fraction, 2048)
+        ub = command_from_level(S + nussbaum_integral(xs) / 2.0, pd[PD["gamma2"]], 0.25)
+        inputs.append(0.25 * math.tanh(ub / 0.25))
+    assert np.mean(inputs) == pytest.approx(means[CM["u"]], abs=0.01 * 0.25)
