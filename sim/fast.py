@@ -735,11 +735,14 @@ def _simulate_once(plant: Plant, gains: Gains, *, t_end: float, dt: float, dz: f
     gamma2_0 = float(pd0[PD["gamma2"]])
     S0 = g_function(ub0, gamma2_0, gf["uM"]) - nussbaum_integral(x0) / (wx * M)
     nodes, weights = gauss_legendre(int(quadrature_nodes))
+    omega_max = highest_frequency(grid, m, T, M)
+    # the input at t = 0 for the Taylor start: the cycle mean if the run starts averaged, else uo(ub0)
     probe = np.zeros(len(CYCLE_MEANS))
-    u0 = probe[CM["u"]] if cycle_means(S0, x0, pd0, consts, nodes, weights, probe) == CYCLE_OK else 0.0
+    code = cycle_means(S0, x0, pd0, consts, nodes, weights, probe) if abs(gamma2_0) > 2.0 * gf["uM"] else -1
+    averaged = code >= 0 and _averaging_holds(code, probe, S0, gamma2_0, gf["uM"], omega_max, True)
+    u0 = float(probe[CM["u"]]) if averaged else gf["uM"] * math.tanh(ub0 / gf["uM"])
     a0 = model_acceleration(p, v, u0 + float(d_arr[0]), None, m, c, T, M, grid.dz)
     p_m1 = initial_previous_level(p, v, a0, dt)
-    omega_max = highest_frequency(grid, m, T, M)
     n_rec = n_steps // store_every + 2
     n = grid.n
     p_out = np.zeros((n_rec, n + 1))

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from sim import simulate
 from sim.brute import brute_force
 from sim.control import ControllerConstants
 from sim.fast import MODES, _data_at, simulate_fast
@@ -242,3 +243,22 @@ def test_drawn_phases_follow_the_time_the_cycle_spends_there() -> None:
         ub = command_from_level(S + nussbaum_integral(xs) / 2.0, pd[PD["gamma2"]], 0.25)
         inputs.append(0.25 * math.tanh(ub / 0.25))
     assert np.mean(inputs) == pytest.approx(means[CM["u"]], abs=0.01 * 0.25)
+
+
+def test_resolved_modes_reproduce_the_scheme_on_a_slow_nussbaum_design(paper) -> None:
+    """With omega_x = 1e-6 and p(z,0) = 0.001 z the phase of x is resolved by every macro step and the
+    ordinary scheme converges; the multirate method (resolved modes only) converges to it at order 2."""
+    plant, gains = paper
+
+    def p0(z):
+        return 0.001 * np.asarray(z)
+
+    ref = simulate(plant, gains, omega_x=1e-6, p0=p0, t_end=0.2, dt=1.25e-5, store_every=16)
+    errors = []
+    for dt in (1e-4, 5e-5, 2.5e-5):
+        run = simulate_fast(plant, gains, omega_x=1e-6, p0=p0, t_end=0.2, dt=dt, dz=0.05, store_every=10)
+        assert run.checks.steps["averaged"] == 0
+        errors.append(abs(run.trajectory.ub[-1] - ref.ub[-1]))
+        assert abs(run.trajectory.x[-1] - ref.x[-1]) < 1e-6 * abs(ref.x[-1]) * (dt / 2.5e-5) ** 2 * 10
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    assert np.all((orders > 1.7) & (orders < 2.5)), (errors, orders)
