@@ -168,19 +168,29 @@ def ladder() -> tuple[dict[str, Any], FastRun]:
         common = np.round(np.arange(0.0, t_stop - 1e-3, 1e-3), 9)
         ia = np.searchsorted(np.round(ta.t, 9), common)
         ib = np.searchsorted(np.round(tb.t, 9), common)
-        before = common < 0.79  # the averaged mode in both: the phase of x plays no part
+        # the averaged mode in both (the phase of x plays no part), after the start-up of the first steps
+        before = (common >= 0.05) & (common < 0.7)
         ca, cb = np.cumsum(ta.u[1:] * np.diff(ta.t)), np.cumsum(tb.u[1:] * np.diff(tb.t))
         ua = np.diff(np.concatenate([[0.0], ca])[ia]) / 1e-3
         ub = np.diff(np.concatenate([[0.0], cb])[ib]) / 1e-3
+        la = runs[a].extra["S"][ia] / runs[a].extra["amplitude"][ia]
+        lb = runs[b].extra["S"][ib] / runs[b].extra["amplitude"][ib]
         diffs.append({"a": list(a), "b": list(b), "up_to": float(common[-1]),
-                      "max_tip_difference_before_0.79s": float(np.max(np.abs(ta.p_s[ia] - tb.p_s[ib])[before])),
-                      "max_u_1ms_difference_before_0.79s": float(np.max(np.abs(ua - ub)[before[1:]])),
+                      "max_level_difference_before_0.7s": float(np.max(np.abs(la - lb)[before])),
+                      "max_x_relative_difference_before_0.7s": float(np.max(np.abs(ta.x[ia] / tb.x[ib] - 1)[before])),
+                      "max_tip_difference_before_0.7s": float(np.max(np.abs(ta.p_s[ia] - tb.p_s[ib])[before])),
+                      "max_u_1ms_difference_before_0.7s": float(np.max(np.abs(ua - ub)[before[1:]])),
                       "max_tip_difference": float(np.max(np.abs(ta.p_s[ia] - tb.p_s[ib]))),
                       "stop_time_difference": abs(ta.stop_time - tb.stop_time)})
     out["differences"] = diffs
-    out["dz_orders_before_0.79s"] = {
+    out["dz_orders_before_0.7s"] = {
         key: _order(diffs[2][key], diffs[3][key])
-        for key in ("max_tip_difference_before_0.79s", "max_u_1ms_difference_before_0.79s")}
+        for key in ("max_tip_difference_before_0.7s", "max_u_1ms_difference_before_0.7s",
+                    "max_level_difference_before_0.7s", "max_x_relative_difference_before_0.7s")}
+    out["dt_orders_before_0.7s"] = {
+        key: _order(diffs[0][key], diffs[1][key])
+        for key in ("max_u_1ms_difference_before_0.7s", "max_level_difference_before_0.7s",
+                    "max_x_relative_difference_before_0.7s")}
     return out, runs[(1e-4, 0.05)]
 
 
@@ -236,12 +246,15 @@ def _print(result: dict[str, Any]) -> None:
                   r["dt"], r["dz"], r["stop_reason"], r["stop_time"], r["max_abs_tip"], r["averaging_first_failed"],
                   r["command_form_first"], r["tip"]["1.5"], r["u_1ms_mean"]["0.6"], r["u_1ms_mean"]["0.9"]))
     for d in result["ladder"]["differences"]:
-        print("   {} vs {}: before 0.79 s max tip difference {:.2e} m, of the 1 ms means of u {:.2e}; up to {:.3f} s "
-              "max tip difference {:.2e} m; stop times differ by {:.1e} s".format(
-                  d["a"], d["b"], d["max_tip_difference_before_0.79s"], d["max_u_1ms_difference_before_0.79s"],
+        print("   {} vs {}: over [0.05, 0.7) s max differences: tip {:.2e} m, 1 ms means of u {:.2e}, S/R {:.2e}, "
+              "x (relative) {:.2e}; up to {:.3f} s tip {:.2e} m; stop times differ by {:.1e} s".format(
+                  d["a"], d["b"], d["max_tip_difference_before_0.7s"], d["max_u_1ms_difference_before_0.7s"],
+                  d["max_level_difference_before_0.7s"], d["max_x_relative_difference_before_0.7s"],
                   d["up_to"], d["max_tip_difference"], d["stop_time_difference"]))
-    print("   observed orders in dz before 0.79 s: tip {:.2f}, 1 ms means of u {:.2f}".format(
-        *result["ladder"]["dz_orders_before_0.79s"].values()))
+    print("   observed orders in dt over [0.05, 0.7) s: u {:.2f}, S/R {:.2f}, x {:.2f}".format(
+        *result["ladder"]["dt_orders_before_0.7s"].values()))
+    print("   observed orders in dz over [0.05, 0.7) s: tip {:.2f}, u {:.2f}, S/R {:.2f}, x {:.2f}".format(
+        *result["ladder"]["dz_orders_before_0.7s"].values()))
     print("5. phase of x drawn at the hand-overs:")
     for key, p in result["phases"].items():
         print("   {}: {} of {} runs leave |p(s,t)| < B, at {:.4f} .. {:.4f} s (median {:.4f})".format(
