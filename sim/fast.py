@@ -626,15 +626,31 @@ def simulate_fast(plant: Plant, gains: Gains, *, t_end: float, dt: float, dz: fl
                   max_phase_step: float = MAX_PHASE_STEP, phase_seed: int | None = None) -> FastRun:
     """The continuous-time closed loop (1)-(4), (12), (16), (18), (20)-(25) by the multirate method.
 
-    Parameters as :func:`sim.run.simulate` (p_tt'(s,t) by the model estimate, d unknown to the
-    controller unless ``controller_uses_d``).  ``refine`` repeats the run at dt/2 and dz/2 and
-    sets ``checks.converged`` (agreement within ``rtol``, see :func:`compare_runs`);
-    ``quadrature_nodes`` per piece of the fast cycle (>= 8); ``max_phase_step`` the largest
-    advance of x [rad] in one substep of the resolved modes (0 < . <= 0.5); ``phase_seed``: None
-    keeps the averaged x at a hand-over from the averaged to a resolved mode, an integer draws
-    the phase there from the cycle's time distribution (:func:`sim.fastcycle.sample_phase`, a
-    seeded generator), so that an ensemble of seeds samples what the unresolvable phase decides.  Returns a
-    :class:`FastRun` (``trajectory, checks = simulate_fast(...)``).
+    Parameters
+    ----------
+    plant, gains
+        :class:`stabcheck.model.params.Plant` and :class:`stabcheck.model.params.Gains`.
+    t_end, dt, dz
+        horizon [s], macro time step (below the string scheme's stability limit) and grid spacing.
+    p0, pdot0, disturbance, omega_x, x0, ub0
+        as :func:`sim.run.simulate` (defaults 0.1 z, 0, 0.1 sin 2t, ``gains.omega_x``, 0, 0).
+    store_every
+        store every k-th macro level (the last one always); ``u`` is the mean over each stored interval.
+    controller_uses_d
+        whether the model estimate of p_tt'(s,t) in (20) knows d (default False).
+    refine, rtol
+        ``refine`` repeats the run at dt/2 and dz/2 and sets ``checks.converged`` (agreement within
+        ``rtol`` on the phase-independent quantities of :func:`compare_runs`).
+    quadrature_nodes
+        Gauss-Legendre nodes per piece of the fast cycle (>= 8).
+    max_phase_step
+        the largest advance of x [rad] in one substep of the resolved modes (0 < . <= 0.5).
+    phase_seed
+        None keeps the averaged x at a hand-over from the averaged to a resolved mode; an integer
+        draws the phase there from the cycle's time distribution (:func:`sim.fastcycle.sample_phase`,
+        a seeded generator), so that an ensemble of seeds samples what the unresolvable phase decides.
+
+    Returns a :class:`FastRun` (``trajectory, checks = simulate_fast(...)``).
     """
     options = dict(t_end=t_end, p0=p0, pdot0=pdot0, disturbance=disturbance, omega_x=omega_x, x0=x0, ub0=ub0,
                    controller_uses_d=controller_uses_d, quadrature_nodes=quadrature_nodes,

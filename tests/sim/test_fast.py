@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 
 import numpy as np
@@ -262,3 +263,10 @@ def test_resolved_modes_reproduce_the_scheme_on_a_slow_nussbaum_design(paper) ->
         assert abs(run.trajectory.x[-1] - ref.x[-1]) < 1e-6 * abs(ref.x[-1]) * (dt / 2.5e-5) ** 2 * 10
     orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
     assert np.all((orders > 1.7) & (orders < 2.5)), (errors, orders)
+
+
+@pytest.mark.parametrize("func", [simulate_fast, brute_force])
+def test_every_public_argument_is_documented(func) -> None:
+    doc = inspect.getdoc(func) or ""
+    missing = [name for name in inspect.signature(func).parameters if name not in doc]
+    assert not missing, f"{func.__name__}: {missing} not documented"

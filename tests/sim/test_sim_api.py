@@ -39,7 +39,7 @@ def test_only_the_plot_module_imports_matplotlib_and_nothing_prints() -> None:
         imports |= {(node.module or "").split(".")[0] for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
         if path.name != "plots.py":
             assert "matplotlib" not in imports, path.name
-        if path.name not in ("verification.py",):       # its main() is a command-line entry point
+        if path.name not in ("verification.py", "fast_study.py"):  # their main() is a command-line entry point
             calls = [node for node in ast.walk(tree) if isinstance(node, ast.Call)
                      and isinstance(node.func, ast.Name) and node.func.id == "print"]
             assert not calls, f"{path.name} prints"
