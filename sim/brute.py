@@ -183,9 +183,9 @@ def brute_force(plant: Plant, gains: Gains, *, p: NDArray[np.float64], pdot: NDA
     """Brute force from the state (p, p_t, x and S or ub) at t0 to the last of ``edges``.
 
     ``plant`` and ``gains`` are the design; ``p``, ``pdot`` the nodal deflection and velocity on
-    the grid of ``dz``; ``x`` the Nussbaum state; ``S`` (the level of :mod:`sim.fastcycle`) starts the level form, ``ub`` the command form
-    (give one); ``t0`` the start time and ``edges`` the increasing ends of the bins over which the
-    input is averaged.  ``omega_x`` overrides ``gains.omega_x``; ``disturbance`` = (amplitude, omega)
+    the grid of ``dz``; ``x`` the Nussbaum state; ``S`` (the level of :mod:`sim.fastcycle`) starts
+    the level form, ``ub`` the command form (give one); ``t0`` the start time and ``edges`` the
+    increasing ends of the bins over which the input is averaged.  ``omega_x`` overrides ``gains.omega_x``; ``disturbance`` = (amplitude, omega)
     of d(t) = amplitude sin(omega t); ``controller_uses_d`` as :func:`sim.run.simulate`;
     ``phase_step`` bounds |x'| h [rad] and ``h_max`` the step [s].
     """
