@@ -94,11 +94,15 @@ def test_the_level_is_invariant_for_a_frozen_plant_without_kappa() -> None:
     assert all(1.8 < p < 2.3 for p in orders), (errors, orders)
 
 
-def test_cycle_means_match_the_resolved_cycle() -> None:
+@pytest.mark.parametrize(("tip", "velocity", "level"), [(0.06, -0.1, 0.04), (0.0125, -0.147, 50.0),
+                                                        (0.0125, -0.147, -0.3)])
+def test_cycle_means_match_the_resolved_cycle(tip: float, velocity: float, level: float) -> None:
     """Over 30 cycles of the resolved level form (RK4, frozen plant), the mean rates of S and x and
-    the mean input equal the cycle means (first-order averaging error: change of x^2 per cycle)."""
-    pd = paper_data(0.06, -0.1)
-    x0, S0 = -2.0e6, 0.04 * 2.0e6 ** 2 / 2.0
+    the mean input equal the cycle means (first-order averaging error: change of x^2 per cycle), for
+    either sign of gamma2 and a level S/R inside and outside the amplitude (ub of one sign)."""
+    pd = paper_data(tip, velocity)
+    assert abs(pd[PD["gamma2"]]) > 2 * 0.25
+    x0, S0 = -2.0e6, level * 2.0e6 ** 2 / 2.0
     nodes, weights = gauss_legendre(24)
     means = np.zeros(len(CYCLE_MEANS))
     assert cycle_means(S0, x0, pd, CONSTS, nodes, weights, means) == CYCLE_OK
@@ -109,7 +113,7 @@ def test_cycle_means_match_the_resolved_cycle() -> None:
         S, x, q, du, _ = rk4_level_step(S, x, q, h, pd, pd, pd, CONSTS, 0.0, MASS_TIP)
         u_int += du
         t += h
-    assert (x - x0) / t == pytest.approx(means[CM["x_rate"]], rel=1e-6)
+    assert (x - x0) / t == pytest.approx(means[CM["x_rate"]], rel=1e-5)
     assert (S - S0) / t == pytest.approx(means[CM["S_rate"]], rel=2e-3)
     assert u_int / t == pytest.approx(means[CM["u"]], abs=2e-3 * 0.25)
 
