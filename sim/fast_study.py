@@ -74,9 +74,9 @@ def early_window() -> dict[str, Any]:
     return out
 
 
-def averaging_check(base: FastRun) -> dict[str, Any]:
+def averaging_check(base: FastRun, t: float) -> dict[str, Any]:
     tr = base.trajectory
-    j = int(np.searchsorted(tr.t, 0.5 - 1e-12))
+    j = int(np.searchsorted(tr.t, t - 1e-12))
     consts = _consts()
     plant_arr = np.array([0.1, 0.5, 5.0, 2.0, DZ, 0.0])
     pd = np.zeros(len(PLANT_DATA))
@@ -213,8 +213,17 @@ def phases(count: int = 12) -> dict[str, Any]:
 def study() -> dict[str, Any]:
     lad, base_run = ladder()
     hand_base = simulate_fast(PLANT, GAINS, t_end=0.82, dt=1e-4, dz=DZ, store_every=1)
-    return {"early": early_window(), "averaging": averaging_check(hand_base), "handover": handover_window(hand_base),
+    return {"early": early_window(), "averaging": averaging_check(hand_base, 0.5),
+            "averaging_after": averaging_check(base_run, 1.2), "handover": handover_window(hand_base),
             "ladder": lad, "phases": phases()}
+
+
+def _print_averaging(a: dict[str, Any]) -> None:
+    print("2. averaging at t = {:.3f} s (x = {:.4e}, S/R = {:.4f}, period {:.2e} s), brute force over {:.0e} s:".format(
+        a["t"], a["x"], a["S_over_R"], a["cycle_means"]["period"], a["window_s"]))
+    for key in ("S_rate", "x_rate", "u"):
+        print("   {:<6s} cycle mean {: .6e}   brute (0.05, 0.025 rad) {: .6e}  {: .6e}".format(
+            key, a["cycle_means"][key], a["brute"]["0.05"][key], a["brute"]["0.025"][key]))
 
 
 def _print(result: dict[str, Any]) -> None:
@@ -225,12 +234,8 @@ def _print(result: dict[str, Any]) -> None:
         print("   macro dt = {:.1e}: S {:.2e}, x {:.1e} (relative errors), window mean u {:.4e} (brute {:.4e})".format(
             m["dt"], m["S_rel_error"], m["x_rel_error"], m["u_mean"], e["brute"]["0.05"]["u_mean"]))
     print("   observed orders of S: {}".format(", ".join(f"{p:.2f}" for p in e["S_orders"] if p is not None)))
-    a = result["averaging"]
-    print("2. averaging at t = {:.3f} s (x = {:.4e}, S/R = {:.4f}, period {:.2e} s), brute force over {:.0e} s:".format(
-        a["t"], a["x"], a["S_over_R"], a["cycle_means"]["period"], a["window_s"]))
-    for key in ("S_rate", "x_rate", "u"):
-        print("   {:<6s} cycle mean {: .6e}   brute (0.05, 0.025 rad) {: .6e}  {: .6e}".format(
-            key, a["cycle_means"][key], a["brute"]["0.05"][key], a["brute"]["0.025"][key]))
+    for a in (result["averaging"], result["averaging_after"]):
+        _print_averaging(a)
     h = result["handover"]
     print("3. hand-over to the resolved modes at t = {:.4f} s (S/R = {:.3f}), brute force over 10 ms:".format(
         h["t_handover"], h["S_over_R"]))
