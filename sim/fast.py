@@ -146,7 +146,7 @@ _SUBSTEPS = 3
 
 #: extra per-record arrays (besides SIGNALS) returned in :attr:`FastRun.extra`
 EXTRA = ("S", "amplitude", "abs_ub", "positive_fraction", "period", "mode", "x_rate")
-_N_CHECKS = 24
+_N_CHECKS = 25
 _C_U = 0
 _C_S_RATE = 1
 _C_X_RATE = 2
@@ -355,10 +355,12 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
             x = x + 0.5 * dt * (cm0[_C_X_RATE] + cm1[_C_X_RATE]) if code == CYCLE_OK else x_p
             S = S + 0.5 * dt * (cm0[_C_S_RATE] + cm1[_C_S_RATE]) if code == CYCLE_OK else S_p
             u1 = cm1[_C_U] if code == CYCLE_OK else cm0[_C_U]
+            if code != CYCLE_OK:
+                checks[24] += 1.0   # the end of the step left the averaging's domain: Euler step, counted
             integral_u = 0.5 * dt * (cm0[_C_U] + u1)
             rate = abs(cm0[_C_X_RATE])
             fast = (2.0 * math.pi / cm0[_C_PERIOD]) / omega_max
-            drift = abs(cm0[_C_S_RATE]) * cm0[_C_PERIOD] / max(cm0[_C_AMPLITUDE], abs(S))
+            drift = abs(cm0[_C_S_RATE]) * cm0[_C_PERIOD] / max(cm0[_C_AMPLITUDE], abs(S_start))
             if fast < checks[0]:
                 checks[0] = fast
             if k > 0 and drift > checks[1]:
@@ -555,7 +557,8 @@ class FastChecks:
     of each mode, ``averaging_first_failed`` is the first time the averaged mode's assumptions
     failed (the run then resolved the phase), ``command_form_first`` the first step in the
     command form, ``lock_first`` the first step with |x'| dt < 0.01 rad (the Nussbaum gain
-    locked) and ``locked_steps`` how many.  ``converged`` is None unless the run was refined
+    locked) and ``locked_steps`` how many; ``euler_steps`` counts averaged steps whose end left
+    the averaging's domain (taken by Euler's rule, first order; zero in the paper's runs).  ``converged`` is None unless the run was refined
     (``refine=True``): then it says whether the run at dt/2 and dz/2 agrees within ``rtol`` on
     the tip, the interval-mean input, log|x| and S/R (``refinement`` gives the differences).
     """
@@ -581,6 +584,7 @@ class FastChecks:
     x_range: tuple[float, float]
     max_abs_ub: float
     mean_input: float
+    euler_steps: int = 0
     converged: bool | None = None
     refinement: dict[str, float] = field(default_factory=dict)
 
@@ -589,7 +593,7 @@ class FastChecks:
         """True when every averaged step met the limits of :data:`CHECK_LIMITS`."""
         return (self.steps.get("averaged", 0) == 0 or (
             self.fast_over_plant_min >= CHECK_LIMITS["fast_over_plant_min"][0]
-            and self.level_drift_per_cycle_max <= CHECK_LIMITS["level_drift_per_cycle_max"][0] * 1.5
+            and self.level_drift_per_cycle_max <= CHECK_LIMITS["level_drift_per_cycle_max"][0]
             and self.gamma2_over_uM_min > 1.0))
 
     def to_dict(self) -> dict[str, Any]:
@@ -813,7 +817,7 @@ def _simulate_once(plant: Plant, gains: Gains, *, t_end: float, dt: float, dz: f
         max_abs_tip=float(checks[4]), min_barrier_margin=float(checks[5]),
         saturated_fraction=float(checks[6]) / steps, sign_changes_of_u=int(checks[7]),
         x_range=(float(checks[8]), float(checks[9])), max_abs_ub=float(checks[10]),
-        mean_input=float(checks[12]) / (steps * dt))
+        mean_input=float(checks[12]) / (steps * dt), euler_steps=int(checks[24]))
     extra = {name: extra_out[:count, j].copy() for j, name in enumerate(EXTRA)}
     return FastRun(traj, fc, extra)
 
