@@ -4,8 +4,9 @@ Five parts, each printed with its numbers (docs/continuous-loop.md quotes them):
 
 1. ``early``: brute force (:mod:`sim.brute`) from t = 0 over 5e-7 s at two phase steps, and the
    multirate method (:mod:`sim.fast`) at three dt against it (level S, x, the mean input);
-2. ``averaging``: at the method's state at t = 0.5 s, brute force over 1e-5 s against the cycle
-   means (rates of S and x, mean input);
+2. ``averaging`` and ``averaging_after``: at the method's state at t = 0.5 s and at 1.2 s (after
+   the hand-over, ub of one sign), brute force over 1e-5 s against the cycle means (rates of S
+   and x, mean input);
 3. ``handover``: where the averaging fails (t ~ 0.80 s), brute force from the method's state over
    10 ms at two phase steps against the method (1 ms means of u, tip);
 4. ``ladder``: the paper's loop over 20 s at dt, dt/2, dt/4 and dz/2 (with dt and dt/2);
