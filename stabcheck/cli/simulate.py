@@ -18,7 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 import sim
-from sim.converge import half_step_check
+from sim.continuous import continuous_loop
 from sim.monitors import compute_monitors
 from sim.plots import paper_figures
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
@@ -119,27 +119,26 @@ def run(args: argparse.Namespace) -> int:
         check_output_dir(args.plots, "--plots")
     kwargs = run_kwargs(args)
     bar = Progress("simulate", enabled=not args.quiet)
+    extra: dict[str, Any] = {"loop": args.loop}
     try:
-        traj = sim.simulate(plant, gains, free=args.free, store_every=args.store_every, progress=bar.fraction,
-                            **kwargs)
-    except (sim.SimulationError, sim.StabilityError, sim.GridError) as exc:
+        if args.free or args.loop != "continuous":
+            traj = sim.simulate(plant, gains, free=args.free, store_every=args.store_every, progress=bar.fraction,
+                                **kwargs)
+            monitors = compute_monitors(traj)
+            extra["converged"] = None
+            extra["convergence"] = ("the free string (no controller): see `converge --free`" if args.free else
+                                    "not applicable: the sampled loop is the digital implementation at "
+                                    f"dt = {args.dt:g}")
+        else:
+            loop_kwargs = {k: v for k, v in kwargs.items() if k != "loop"}
+            result = continuous_loop(plant, gains, store_every=args.store_every, **loop_kwargs)
+            traj, monitors = result.trajectory, result.monitors
+            extra.update(result.to_dict())
+    except (sim.SimulationError, sim.StabilityError, sim.GridError, ValueError) as exc:
         raise CommandError(str(exc)) from None
     finally:
         bar.close()
-    monitors = compute_monitors(traj)
-    extra: dict[str, Any] = {"parameters": traj.parameters, "loop": args.loop}
-    if args.free or args.loop != "continuous":
-        extra["converged"] = None
-        extra["convergence"] = ("the free string (no controller): see `converge --free`" if args.free else
-                                f"not applicable: the sampled loop is the digital implementation at dt = {args.dt:g}")
-    else:
-        check_kwargs = {k: v for k, v in kwargs.items() if k not in ("dt",)}
-        try:
-            check = half_step_check(plant, gains, traj, **check_kwargs)
-        except (sim.SimulationError, sim.StabilityError) as exc:
-            raise CommandError(f"the convergence check at dt/2 failed: {exc}") from None
-        extra["converged"] = check.converged
-        extra["convergence"] = check.to_dict()
+    extra["parameters"] = traj.parameters
     if args.save:
         extra["saved"] = str(traj.save_npz(args.save))
     if args.plots:
@@ -170,14 +169,28 @@ def _converged_note(extra: dict[str, Any]) -> str:
     if extra.get("converged") is None:
         return str(extra.get("convergence", ""))
     check = extra["convergence"]
+    if extra["converged"] and "stop_times" in check:
+        return (f"converged: yes ({check['compared']}: the same stop, at t = {check['stop_times'][0]:.6g} and "
+                f"{check['stop_times'][1]:.6g} s, and tips within {check['rtol']:g} B; {check['phase_dependent']})")
     if extra["converged"]:
         return (f"converged: yes (the run at dt/2 agrees to {check['rtol']:g} of each quantity's size up to "
                 f"t = {check['compared_until']:.6g} s)")
     return "converged: NO (" + "; ".join(check["problems"]) + ")"
 
 
+def _phase_row(mon: dict[str, Any], extra: dict[str, Any]) -> str:
+    ros2 = extra.get("ros2_max_phase_step")
+    if ros2 is not None:
+        return (f"not resolvable (max |x'| dt = {ros2:.3g} rad on the ROS2 run): phase-dependent signals are "
+                "cycle means (docs/continuous-loop.md)")
+    return (f"max |x'| dt = {_g(mon['max_phase_step'], '.3g')} rad "
+            f"({'resolved' if mon['phase_resolved'] else 'NOT resolved'})")
+
+
 def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, Any]) -> None:
     mode = "free string (u = 0)" if params["free"] else f"closed loop, {extra.get('loop', 'continuous')} loop"
+    if extra.get("method"):
+        mode += f" by the {extra['method']}"
     print(f"{mode}: t_end = {params['t_end']:g} s, dt = {params['dt']:g}, dz = {params['dz']:g}, "
           f"omega_x = {params['omega_x']:g}, x0 = {params['x0']:g}, ub0 = {params['ub0']:g}, "
           f"p_tt'(s,t) from {params['pddot_estimate']}")
@@ -185,7 +198,7 @@ def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, An
     if extra.get("converged") is None:
         short = "free string" if params["free"] else f"sampled loop at dt = {params['dt']:g}, not a convergence claim"
     else:
-        short = "converged at dt/2: " + ("yes" if extra["converged"] else "NO, see below")
+        short = "converged under refinement: " + ("yes" if extra["converged"] else "NO, see below")
     breach = "none" if mon["first_breach_time"] is None else f"t = {mon['first_breach_time']:.6g} s"
     rows = [
         ("max |p(s,t)|", f"{_g(mon['max_abs_boundary_deflection'])}  (B = {mon['B']:g})"),
@@ -198,7 +211,7 @@ def print_table(mon: dict[str, Any], params: dict[str, Any], extra: dict[str, An
         ("time saturated", f"{_g(_percent(mon['saturated_fraction']), '.2f')}%"),
         ("finite", str(mon["finite"])),
         ("x's phase per step", "-" if params["free"] else
-         f"max |x'| dt = {mon['max_phase_step']:.3g} rad ({'resolved' if mon['phase_resolved'] else 'NOT resolved'})"),
+         _phase_row(mon, extra)),
         ("t_end reached", f"{mon['t_end_reached']} (stopped at t = {mon['stop_time']:.6g} s: {mon['stop_reason']})"),
     ]
     for name, value in rows:

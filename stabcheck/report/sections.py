@@ -6,11 +6,13 @@ checker's own sections.
 
 from __future__ import annotations
 
+import math
 from fractions import Fraction
 from typing import Any
 
 import proofs
 import sim
+from sim.continuous import continuous_loop
 from sim.converge import convergence_study
 from sim.monitors import compute_monitors
 from sim.plots import paper_figures
@@ -64,46 +66,64 @@ def section_proofs(ctx: Context) -> Section:
 
 
 def section_simulation(ctx: Context) -> Section:
-
+    """The free string, the continuous-time loop (its converged method) and the sampled implementation."""
     s = ctx.settings
     plant, gains = ctx.design.plant, ctx.design.gains
-    ctx.progress(f"simulation, free and controlled, {s.t_end:g} s")
+    ctx.progress(f"simulation: free, continuous-time loop and sampled implementation, {s.t_end:g} s")
     free = sim.simulate(plant, gains, free=True, t_end=s.t_end)
-    controlled = sim.simulate(plant, gains, t_end=s.t_end)
+    continuous = continuous_loop(plant, gains, t_end=s.t_end)
+    controlled = continuous.trajectory
+    sampled = sim.simulate(plant, gains, t_end=s.t_end, loop="sampled_unchecked")
+    try:
+        sim.simulate(plant, gains, t_end=min(s.t_end, 0.01), loop="sampled")
+        refusal = None
+    except sim.StabilityError as exc:
+        refusal = str(exc).split("\n")[0]
     ctx.results["sim:free"], ctx.results["sim:controlled"] = free, controlled
-    m_free, m_ctrl = compute_monitors(free).to_dict(), compute_monitors(controlled).to_dict()
+    m_free, m_ctrl = compute_monitors(free).to_dict(), continuous.monitors.to_dict()
+    m_samp = compute_monitors(sampled).to_dict()
     written = paper_figures(controlled, free, s.figures)
     names = [p.name for p in written]
     figs = "\n".join(f"![{n}](figures/{n})" for n in names)
-    rows = [_monitor_row("free (u = 0)", m_free), _monitor_row("controlled", m_ctrl)]
-    sig = controlled.signals
+    rows = [_monitor_row("free (u = 0)", m_free), _monitor_row("continuous-time loop", m_ctrl),
+            _monitor_row(f"sampled at Δt = {_fmt(sampled.parameters['dt'])}, stiffness unchecked", m_samp)]
+    sig = sampled.signals   # the control law at the initial state: the same whichever method follows
     first = {name: float(sig[name][0]) for name in ("gamma2", "v3", "dgamma2_dy2", "epsbar", "xdot")}
     omega_x = float(gains.omega_x)
-    frequency = abs(first["xdot"]) / (2 * 3.141592653589793)
+    frequency = abs(first["xdot"]) / (2 * math.pi)
+    conv = continuous.convergence
+    breach = m_ctrl["first_breach_time"]
+    verdict = (f"leaves |p(s,t)| < B at t = {_fmt(breach)} s" if breach is not None else
+               f"keeps |p(s,t)| < B over {s.t_end:g} s (max {_fmt(m_ctrl['max_abs_boundary_deflection'])})")
+    evidence = (f"converged under refinement ({conv.get('compared', 'dt halved')}"
+                + (f": stops at {', '.join(_fmt(t) for t in conv['stop_times'])} s" if "stop_times" in conv else "")
+                + ")" if continuous.converged else
+                "NOT converged under refinement (" + "; ".join(conv.get("problems", [])) + ")")
     why = (
-        "Why: the control law evaluated at the initial state (first stored instant, before any time step "
-        f"matters) demands γ2 = {first['gamma2']:.4g} N against uM = {float(gains.uM):g} N, so "
-        f"v3 = {first['v3']:.4g}; with ∂γ2/∂y2 = {first['dgamma2_dy2']:.4g} the robust term of (23) gives "
-        f"ε̄ = {first['epsbar']:.3g}, and (25) drives the Nussbaum state at ẋ = ωx M v3 ε̄ = "
-        f"{first['xdot']:.3g} per second (ωx = {omega_x:g}). N(x) = x² cos x then runs through about "
-        f"{frequency:.2g} cycles per second, far faster than any time step can follow: a sampled implementation "
-        "turns ub into a pseudo-random sequence and u into a saturated bang-bang input. That is what the "
-        "simulation shows at every resolution tried (see the convergence section: single runs do not converge, "
-        "while their statistics are the same at every resolution). Whether the continuous-time loop, "
-        "whose input would switch at that rate and "
-        "average out, crosses B is not decided by any simulation at a resolvable time step; in neither case "
-        "does the control act as the paper's figures show. The sensitivity table below shows which ωx keep "
-        "the tip below B.")
-    first["switching_frequency"] = frequency
-    body = (f"The closed loop as printed, with the paper's gains over {s.t_end:g} s ({_run_settings(controlled)}; "
-            "[the simulator](simulator.md) states the scheme, its order and how p̈′(s,t) is obtained).\n\n"
+        "Why a special method: the control law evaluated at the initial state demands "
+        f"γ2 = {first['gamma2']:.4g} N against uM = {float(gains.uM):g} N, so v3 = {first['v3']:.4g}; with "
+        f"∂γ2/∂y2 = {first['dgamma2_dy2']:.4g} the robust term of (23) gives ε̄ = {first['epsbar']:.3g}, and (25) "
+        f"drives the Nussbaum state at ẋ = ωx M v3 ε̄ = {first['xdot']:.3g} per second (ωx = {omega_x:g}). "
+        f"N(x) = x² cos x then runs through about {frequency:.2g} cycles per second, which no time step "
+        "follows.")
+    body = (f"The closed loop as printed, with the paper's gains over {s.t_end:g} s ({_run_settings(sampled)}; "
+            "[the simulator](simulator.md) states the schemes and their orders; "
+            "[the continuous-time loop](continuous-loop.md) the fast-Nussbaum method and its evidence).\n\n"
             + _table(MONITOR_HEADER, rows)
-            + f"\n\nVerdict, free: {m_free['verdict']}\n\nVerdict, controlled: {m_ctrl['verdict']}\n\n"
+            + f"\n\n**The continuous-time loop** (by the {continuous.method}) {verdict}; {evidence}.\n\n"
+            + f"Verdict, continuous-time loop: {m_ctrl['verdict']}\n\nVerdict, free string: {m_free['verdict']}\n\n"
+            + "**The sampled implementation** (explicit controller update at every step): "
+            + (f"refused as a simulation of a well-posed digital loop: {refusal}. " if refusal else "")
+            + f"Run regardless at Δt = {_fmt(sampled.parameters['dt'])}, it reads: {m_samp['verdict']} "
+            "(not converged in Δt or Δz; see the convergence section).\n\n"
             + why + "\n\n"
-            + "The paper's Figures 2-7 as this simulator draws them, with the Nussbaum state and gain:\n\n"
+            + "The paper's Figures 2-7 for the continuous-time loop, with the Nussbaum state and gain:\n\n"
             + figs)
+    first["switching_frequency"] = frequency
     return Section("Simulation of the closed loop", body,
-                   {"free": m_free, "controlled": m_ctrl, "t_end": s.t_end, "initial_control": first}, names)
+                   {"free": m_free, "controlled": m_ctrl, "sampled_unchecked": m_samp, "t_end": s.t_end,
+                    "initial_control": first, "continuous": continuous.to_dict(), "sampled_refusal": refusal},
+                   names)
 
 
 def section_sensitivity(ctx: Context) -> Section:
@@ -122,14 +142,19 @@ def section_sensitivity(ctx: Context) -> Section:
     defaults = _run_settings(ctx.results["sim:controlled"])
     for label, kwargs in cases:
         ctx.progress(f"sensitivity: {label}")
-        m = compute_monitors(sim.simulate(plant, gains, t_end=s.t_end, **kwargs)).to_dict()
+        run = continuous_loop(plant, gains, t_end=s.t_end, **kwargs)
+        m = run.monitors.to_dict()
+        m["converged"], m["method"] = run.converged, run.method
         numbers[label] = m
-        rows.append(_monitor_row(label, m))
+        rows.append(_monitor_row(f"{label} ({'converged' if run.converged else 'NOT converged'})", m))
     breached = sum(m["first_breach_time"] is not None for m in numbers.values())
+    settled = sum(m["converged"] for m in numbers.values())
     body = ("The paper does not state ωx, x(0) or ub(0), nor how the controller obtains p̈′(s,t). Each row "
-            f"changes one of them from the defaults ({defaults}):\n\n" + _table(MONITOR_HEADER, rows)
+            f"changes one of them from the defaults ({defaults}) and runs the continuous-time loop by its "
+            "converged method (ROS2 where Δt resolves the controller, the fast-Nussbaum method where it cannot "
+            "resolve x's phase):\n\n" + _table(MONITOR_HEADER, rows)
             + f"\n\n{breached} of {len(numbers)} variants reach the constraint |p(s,t)| = B within "
-            f"{s.t_end:g} s.")
+            f"{s.t_end:g} s; {settled} of {len(numbers)} runs are converged under refinement.")
     return Section("Sensitivity to what the paper leaves unstated", body, numbers)
 
 
@@ -297,14 +322,16 @@ def section_claims(ctx: Context) -> Section:
          f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself).",
          "`python -m stabcheck simulate --gains paper --json`"],
         [f"Figs. 4-5: |p(s,t)| stays below B = {B} under the control",
-         f"Simulated (Δt = {_fmt(r['sim:controlled'].parameters['dt'])}): max |p(s,t)| = "
-         f"{_fmt(ctrl['max_abs_boundary_deflection'])}, first breach "
-         f"{_fmt(ctrl['first_breach_time'])} s; {breaches} of {len(sens)} variants of the unstated ωx, x(0), "
-         f"ub(0), p̈′ estimate reach B; constraint check with valid constants: "
-         f"**{sharp['checks'].get('constraint')}**. The Nussbaum state moves at "
-         f"{_fmt(abs(sim_['initial_control']['xdot']), 2)} per second from t = 0, so the breach belongs to "
-         "sampled implementations; for the continuous-time loop it is not decided. Of the ωx tried, "
-         + (", ".join(calm) if calm else "none") + " keep the tip below B over the horizon.",
+         f"**{'No' if ctrl['first_breach_time'] is not None else 'Yes'}.** The continuous-time loop (by the "
+         f"{sim_['continuous']['method']}; converged under refinement: "
+         f"**{'yes' if sim_['continuous']['converged'] else 'no'}**): max |p(s,t)| = "
+         f"{_fmt(ctrl['max_abs_boundary_deflection'])}, first breach {_fmt(ctrl['first_breach_time'])} s. "
+         f"The sampled implementation at Δt = {_fmt(r['sim:controlled'].parameters['dt'])} (stiffness unchecked): "
+         f"first breach {_fmt(sim_['sampled_unchecked']['first_breach_time'])} s, not converged. "
+         f"{breaches} of {len(sens)} sampled variants of the unstated ωx, x(0), ub(0), p̈′ estimate reach B "
+         "(of the ωx tried, " + (", ".join(calm) if calm else "none") + " keep the tip below B). Validation's "
+         f"constraint check with valid constants: **{sharp['checks'].get('constraint')}** (withheld where Δt "
+         "does not resolve the controller).",
          "`python -m stabcheck simulate --gains paper`; `python -m stabcheck validate --gains paper`"],
         ["Figs. 6-7: |u| ≤ uM, with no chattering (contribution iii)",
          f"|u| ≤ uM holds by construction (max |u| = {_fmt(ctrl['max_abs_u'])}); but u is saturated "

@@ -86,12 +86,15 @@ def test_simulate_says_which_loop_and_whether_converged(capsys) -> None:
     assert code == 0
 
 
-def test_simulate_paper_loop_is_not_converged_and_says_why(capsys) -> None:
+def test_simulate_paper_loop_goes_to_the_fast_nussbaum_method(capsys) -> None:
+    """No dt resolves x's phase in the paper's loop: the continuous loop is run by sim.fast, at (dt, dz) and
+    (dt/2, dz/2), and the verdict says so; the tip converges, the phase-dependent signals are not compared."""
     code, out = run_json(capsys, "simulate", "--t-end", "1")
-    assert out["loop"] == "continuous" and out["converged"] is False
-    assert out["phase_resolved"] is False and out["max_phase_step"] > 1e6
-    assert any("differs" in p for p in out["convergence"]["problems"])
-    assert "UNRESOLVED" in out["verdict"] and code == 1
+    assert out["loop"] == "continuous" and out["method"].startswith("multirate fast-Nussbaum")
+    assert out["ros2_max_phase_step"] > 1e6
+    assert out["convergence"]["compared"] == "(dt, dz) against (dt/2, dz/2)"
+    assert out["convergence"]["differences"]["tip"] < 1e-2 and out["converged"] is True
+    assert out["convergence"]["stop_reasons"] == ["completed", "completed"]
 
 
 def test_simulate_table_never_shows_a_breach_time_without_convergence(capsys) -> None:
@@ -100,7 +103,7 @@ def test_simulate_table_never_shows_a_breach_time_without_convergence(capsys) ->
     main(["simulate"] + plant_opts)
     text = capsys.readouterr().out
     row = next(line for line in text.splitlines() if "first breach of B" in line)
-    assert "converged at dt/2:" in row and "convergence:" in text
+    assert "converged under refinement:" in row and "convergence:" in text
 
 
 def test_simulate_sampled_loop_is_refused_with_the_dt_it_needs(capsys) -> None:
