@@ -1,0 +1,125 @@
+"""``python -m stabcheck design``: named errors before any work; a found design re-certifies from its
+TOML and its simulation verdicts reproduce."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+from fractions import Fraction
+from pathlib import Path
+
+import pytest
+
+from stabcheck.cli import main
+from stabcheck.design.evaluate import DesignProblem, evaluate_batch
+from stabcheck.design.problem import Requirements, SimulationPlan
+from stabcheck.design.space import SearchSpace
+from stabcheck.model.conditions import check_point, condition_set
+from stabcheck.model.params import Auxiliary, load_toml
+
+#: a certified design (sharpened) whose loop meets the loose requirements below on a short horizon
+START = ["--set", "k1=0.0747141", "--set", "k2=29.0721", "--set", "k3=0.713404", "--set", "k4=4.98328",
+         "--set", "omega_x=6.54855e-08"]
+LOOSE = ["--t-end", "1.5", "--settle-time", "1.0", "--settle-tol", "0.5", "--max-saturation", "0.99",
+         "--max-ub", "100", "--ensemble", "1"]
+
+
+def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    capsys.readouterr()
+    code = main(list(argv))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+@pytest.mark.parametrize(("extra", "named"), [
+    (["--free", "k1,kappa1"], "--free: 'kappa1' is not a free gain"),
+    (["--free", "k1,B"], "uM and B are part of the problem"),
+    (["--free", "k1", "--bounds", "k1=3:1"], "--bounds 'k1=3:1': need 0 < LO < HI"),
+    (["--free", "k1", "--bounds", "k1=1e-30:1"], "must lie within k1's allowed range"),
+    (["--free", "k1", "--bounds", "k2=1:3"], "'k2' is not among the --free gains"),
+    (["--free", "k1", "--bounds", "k1:1:3"], "expected NAME=LO:HI"),
+    (["--free", "k1", "--objective", "speed"], "'speed' is not an objective"),
+    (["--free", "k1", "--settle-time", "9"], "must be shorter than the horizon"),
+    (["--free", "k1", "--max-saturation", "1.5"], "max_saturated_fraction"),
+    (["--free", "k1", "--budget", "1"], "--budget 1"),
+])
+def test_bad_input_is_exit_2_with_a_named_error_and_nothing_written(capsys, tmp_path, extra, named) -> None:
+    out = tmp_path / "d.toml"
+    code, stdout, err = run(capsys, "design", "--gains", "paper", "--out", str(out), "--quiet", *extra)
+    assert code == 2, err
+    assert named in err and err.startswith("stabcheck: error: ") and "Traceback" not in err
+    assert stdout == "" and not out.exists()
+
+
+def test_bad_out_path_is_refused_first(capsys, tmp_path) -> None:
+    code, _, err = run(capsys, "design", "--gains", "paper", "--free", "k1", "--out", str(tmp_path / "d.txt"))
+    assert code == 2 and "--out" in err and ".toml" in err
+
+
+@pytest.fixture(scope="module")
+def found(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("design")
+    out = folder / "d.toml"
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        code = main(["design", "--gains", "paper", *START, "--free", "k1,k3", "--out", str(out), "--budget", "3",
+                     "--json", "--quiet", *LOOSE])
+    return code, out, json.loads(buffer.getvalue())
+
+
+def test_found_design_recertifies_exactly_from_its_toml(found, capsys) -> None:
+    code, out, data = found
+    assert code == 0 and out.exists() and data["found"] and data["out"] == str(out)
+    code, stdout, _ = run(capsys, "--gains", str(out), "--mode", "sharpened", "--json")
+    assert code == 0
+    check = json.loads(stdout)
+    assert check["verdict"] == "feasible" and check["point_checks_exactly"]
+    # the gains file holds exactly the gains the search certified
+    plant, gains, aux = load_toml(out)
+    assert aux is None
+    for name, value in data["best"]["gains"].items():
+        assert getattr(gains, name) == Fraction(repr(value))
+    # and the certificate's exact point re-checks at those gains with the margin the search reported
+    point = data["best"]["certificate"]["point"]
+    aux_point = Auxiliary(**{k: Fraction(v["exact"]) for k, v in point.items()})
+    pc = check_point(condition_set("sharpened"), plant, gains, aux_point)
+    assert pc.ok and pc.min_slack == Fraction(data["best"]["certificate"]["min_slack"]["exact"])
+    assert pc.min_slack >= Fraction("0.01")
+
+
+def test_found_design_simulation_verdicts_reproduce(found) -> None:
+    code, out, data = found
+    assert code == 0
+    plant, gains, _ = load_toml(out)
+    names = ("k1", "k3")
+    values = {n: float(getattr(gains, n)) for n in names}
+    problem = DesignProblem(plant, gains, SearchSpace(names, ((1e-3, 10.0), (1e-2, 100.0))),
+                            condition_set("sharpened"),
+                            Requirements(settle_tolerance=0.5, settle_time=1.0, max_saturated_fraction=0.99,
+                                         max_abs_ub=100.0),
+                            SimulationPlan(t_end=1.5, drawn=1))
+    again = evaluate_batch(problem, [values])[0]
+    assert again.working and again.stage == "working"
+    assert again.convergence is not None and again.convergence.converged
+    assert all(r.resolved and r.completed for r in again.runs)
+    assert again.checks and all(c.met for c in again.checks)
+    # the same numbers as the search reported (the simulator is deterministic)
+    reported = data["best"]["runs"]
+    assert [r.label for r in again.runs] == [r["label"] for r in reported]
+    for r, d in zip(again.runs, reported, strict=True):
+        assert r.max_abs_boundary_deflection == d["max_abs_boundary_deflection"]
+        assert r.saturated_fraction == d["saturated_fraction"] and r.settling_time == d["settling_time"]
+
+
+def test_design_help_has_examples(capsys) -> None:
+    code, stdout, _ = run(capsys, "design", "--help")
+    assert code == 0 and "examples:" in stdout and "--free" in stdout and "exit status" in stdout
+
+
+def test_written_toml_is_the_certified_design(found) -> None:
+    _, out, _ = found
+    text = Path(out).read_text()
+    assert text.startswith("# written by: python -m stabcheck design")
+    plant, gains, _ = load_toml(out)
+    assert float(gains.k2) == 29.0721 and float(gains.omega_x) == 6.54855e-08 and float(gains.uM) == 0.25
