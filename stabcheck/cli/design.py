@@ -254,9 +254,12 @@ def _print(result: DesignResult, extra: dict[str, Any]) -> None:
             print(f"    {r.label:<8} {_fmt(r.max_abs_boundary_deflection):>11} {_fmt(r.settling_time):>10} "
                   f"{_fmt(r.saturated_fraction, '.3f'):>9} {_fmt(r.max_abs_x):>9} {_fmt(r.max_abs_ub_over_uM):>10} "
                   f"{_fmt(r.input_energy):>8}  {r.resolved}")
-    if chosen.convergence is not None:
-        conv = chosen.convergence
-        print("    dt/2: " + ("converged (every run and every verdict)" if conv.converged else
+        for r in result.free_string:
+            print(f"    {'u = 0 ' + r.label:<8} {_fmt(r.max_abs_boundary_deflection):>11} {_fmt(r.settling_time):>10} "
+                  f"{'(free string, same initial state and disturbance)':>40}")
+    conv = chosen.convergence if chosen.convergence is not None else result.nearest_miss_refinement
+    if conv is not None:
+        print("    dt/2: " + ("every run and every verdict (met or not) the same at dt/2" if conv.converged else
                               "NOT converged: " + "; ".join(conv.problems)))
     b = result.baseline
     print(f"  base gains: stage {b.stage}, binding {b.binding}, certificate margin {_fmt(b.certificate_margin)}")

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from sim import Disturbance, simulate_ensemble
 from sim.converge import compare_runs
 from sim.monitors import Monitors, compute_monitors
 from stabcheck.model.conditions import ConditionSet
@@ -46,8 +47,8 @@ from stabcheck.validation.simulation import REFUSALS, Run, RunSettings, simulate
 from .problem import Objective, Requirements, SimulationPlan
 from .space import SearchSpace
 
-__all__ = ["DesignProblem", "Certification", "RunEvidence", "RequirementCheck", "Evaluation", "Evaluator",
-           "ensemble_cases", "certify_candidates", "simulate_candidate", "evaluate_batch", "PENALTY"]
+__all__ = ["DesignProblem", "Certification", "ConvergenceEvidence", "RunEvidence", "RequirementCheck", "Evaluation", "Evaluator",
+           "ensemble_cases", "certify_candidates", "free_string_evidence", "refinement_of", "simulate_candidate", "evaluate_batch", "PENALTY"]
 
 #: fitness offsets of the three kinds of failure (above any objective value)
 PENALTY = {"uncertified": 3000.0, "margin": 2000.0, "requirements": 1000.0}
@@ -215,6 +216,30 @@ def _evidence(run: Run, label: str, gains: Gains, req: Requirements) -> RunEvide
                        1.0 - mon.max_abs_boundary_deflection / B, settling, residual, mon.saturated_fraction,
                        x_abs, mon.max_abs_ub / uM, energy, mon.nussbaum_integral, mon.resolved,
                        mon.max_phase_step, mon.verdict)
+
+
+def free_string_evidence(problem: DesignProblem, cases: Sequence[Case]) -> tuple[RunEvidence, ...]:
+    """The ensemble without control (u = 0), judged like a candidate: the baseline a design must beat."""
+    plant, gains, st = problem.plant, problem.base, problem.settings()
+    ens = simulate_ensemble(plant, gains, free=True, t_end=st.t_end, dt=st.dt, dz=st.dz, store_every=st.store_every,
+                            p0s=[c.initial_deflection(plant, gains) for c in cases],
+                            pdot0s=[c.initial_velocity(plant) for c in cases],
+                            disturbances=[Disturbance(c.disturbance_function(plant, st.t_end), float(plant.D),
+                                                      c.disturbance.describe()) for c in cases],
+                            x0s=[float(c.x0) for c in cases], ub0s=[c.ub0(gains) for c in cases])
+    return tuple(_evidence(Run(traj, st, float(gains.omega_x)), c.label, gains, problem.requirements)
+                 for traj, c in zip(ens.trajectories, cases, strict=True))
+
+
+def refinement_of(problem: DesignProblem, evaluation: Evaluation, cases: Sequence[Case]) -> ConvergenceEvidence | None:
+    """The dt/2 check of a simulated candidate that was not checked (a nearest miss): do its verdicts,
+    failing ones included, survive refinement?"""
+    if not evaluation.checks:
+        return None
+    runs, why = simulate_candidate(problem, evaluation.values, cases)
+    if runs is None:
+        return ConvergenceEvidence(False, (), (why,))
+    return convergence_evidence(problem, evaluation.values, cases, runs, evaluation.checks)
 
 
 def simulate_candidate(problem: DesignProblem, values: Mapping[str, float], cases: Sequence[Case],

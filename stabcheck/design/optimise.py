@@ -28,7 +28,17 @@ import cma
 import numpy as np
 
 from .analysis import InitialStateBound, initial_state_bound
-from .evaluate import DesignProblem, Evaluation, Evaluator, ensemble_cases, evaluate_batch
+from .evaluate import (
+    ConvergenceEvidence,
+    DesignProblem,
+    Evaluation,
+    Evaluator,
+    RunEvidence,
+    ensemble_cases,
+    evaluate_batch,
+    free_string_evidence,
+    refinement_of,
+)
 
 __all__ = ["DesignResult", "optimise", "DEFAULT_BUDGET", "INITIAL_STEP"]
 
@@ -55,6 +65,8 @@ class DesignResult:
     budget: int = 0
     seed: int = 0
     notes: tuple[str, ...] = field(default=())
+    free_string: tuple[RunEvidence, ...] = ()
+    nearest_miss_refinement: ConvergenceEvidence | None = None
 
     @property
     def found(self) -> bool:
@@ -132,6 +144,9 @@ class DesignResult:
             "initial_state": [b.to_dict() for b in self.initial_state],
             "proved": self.proved_unmeetable(),
             "notes": list(self.notes),
+            "free_string": [r.to_dict() for r in self.free_string],
+            "nearest_miss_refinement": (None if self.nearest_miss_refinement is None
+                                        else self.nearest_miss_refinement.to_dict()),
         }
 
 
@@ -159,8 +174,9 @@ def optimise(problem: DesignProblem, *, budget: int = DEFAULT_BUDGET, seed: int 
     if int(seed) != seed or seed < 0:
         raise ValueError(f"--seed {seed!r}: an integer >= 0")
     space = problem.space
+    real = evaluator is None
+    cases = ensemble_cases(problem.plant, problem.plan) if real else []
     if evaluator is None:
-        cases = ensemble_cases(problem.plant, problem.plan)
 
         def evaluate(cands: Sequence[Mapping[str, float]]) -> list[Evaluation]:
             return evaluate_batch(problem, cands, cases)
@@ -210,6 +226,13 @@ def optimise(problem: DesignProblem, *, budget: int = DEFAULT_BUDGET, seed: int 
     notes = []
     if not math.isfinite(min(e.fitness for e in history)):
         notes.append("a candidate's fitness is not finite")
+    free: tuple[RunEvidence, ...] = ()
+    refinement = None
+    if real:
+        free = free_string_evidence(problem, cases)
+        working = [e for e in history if e.working]
+        if not working:
+            refinement = refinement_of(problem, min(history, key=lambda e: e.fitness), cases)
     return DesignResult(problem, baseline, tuple(history), generations, stop or "budget",
                         _initial_state_bounds(problem), time.monotonic() - t0, es.popsize, int(budget), int(seed),
-                        tuple(notes))
+                        tuple(notes), free, refinement)
