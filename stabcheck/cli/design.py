@@ -167,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         print_json(_finite(data))
     else:
         _print(result, extra)
+        _print_side_by_side(data["side_by_side"])
     return EXIT_OK if result.found else EXIT_FAIL
 
 
@@ -277,3 +278,15 @@ def _print(result: DesignResult, extra: dict[str, Any]) -> None:
         print("--out not written: no design met every requirement")
     for path in extra.get("plots", []):
         print(f"plot: {path}")
+
+
+def _print_side_by_side(table: dict[str, Any]) -> None:
+    names = list(table["columns"])
+    cols = [table["columns"][n] for n in names]
+    print(f"\n{table['title']}: " + " vs ".join(names))
+    rows = (("certified", "certified", ""), ("certificate margin", "certificate_margin", ".4g"),
+            ("R(0) of (61) [m]", "bound61_t0", ".4g"), ("max |p(s,t)| [m]", "max_abs_boundary_deflection", ".4g"),
+            ("worst settling [s]", "worst_settling_time", ".4g"), ("worst saturated", "worst_saturated_fraction", ".3f"),
+            ("max |x|", "max_abs_x", ".4g"), ("works", "working", ""))
+    for label, key, spec in rows:
+        print(f"  {label:<20} " + "  ".join(f"{_fmt(c.get(key), spec) if spec else str(c.get(key)):>14}" for c in cols))

@@ -9,6 +9,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from stabcheck.design.analysis import initial_state_bound
+from stabcheck.design.evaluate import DesignProblem, Evaluation, certify_candidates
+from stabcheck.design.output import bound61_at_start
+from stabcheck.design.space import SearchSpace
+from stabcheck.model.conditions import condition_set
 from stabcheck.model.control_law import gamma2
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
@@ -52,3 +56,16 @@ def test_bounds_hold_at_every_gain(k1: Fraction, k2: Fraction, k3: Fraction) -> 
     v3 = -g2                                            # uo(ub(0)) = uo(0) = 0
     r0_squared = PAPER_PLANT.s * PAPER_PLANT.M * v3 ** 2 / (2 * k3)
     assert r0_squared >= low.bound61_squared_box >= low.bound61_squared_all
+
+
+def test_bound61_at_the_start_respects_the_exact_lower_bound() -> None:
+    """R(0) computed from the simulator's first level at the certified point (paper gains, sharpened)
+    is at least the gain-independent lower bound of the analysis, and far above B."""
+    problem = DesignProblem(PAPER_PLANT, PAPER_GAINS, SearchSpace(("k1",), ((1.0, 10.0),)), condition_set("sharpened"))
+    values = {"k1": 3.0}
+    cert = certify_candidates(problem, [values])[0]
+    assert cert.feasible
+    r0 = bound61_at_start(problem, Evaluation(values, 0.0, False, cert))
+    low = initial_state_bound(PAPER_PLANT, PAPER_GAINS, Y1, SLOPE)
+    assert low is not None and r0 is not None
+    assert r0 ** 2 >= float(low.bound61_squared_box) > float(PAPER_GAINS.B) ** 2
