@@ -71,12 +71,15 @@ def register(sub: Any, common_parser: Any) -> None:
     parser.add_argument("--budget", type=int, default=DEFAULT_BUDGET, metavar="N",
                         help=f"candidate evaluations (default {DEFAULT_BUDGET})")
     parser.add_argument("--popsize", type=int, default=None, metavar="P", help="CMA-ES population (default: its own)")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of CMA-ES and of the drawn states")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of CMA-ES (default 0)")
     plan = parser.add_argument_group("simulation")
     d_plan = SimulationPlan()
     plan.add_argument("--t-end", type=float, default=d_plan.t_end, metavar="T", help=f"horizon [s] (default {d_plan.t_end:g})")
     plan.add_argument("--ensemble", type=int, default=d_plan.drawn, metavar="N",
                       help=f"drawn initial states besides the paper's (default {d_plan.drawn})")
+    plan.add_argument("--draw-seed", type=int, default=d_plan.seed, metavar="S",
+                      help=f"seed of the drawn initial states (default {d_plan.seed}; fixed, so that runs with "
+                           "different --seed solve the same problem)")
     plan.add_argument("--amplitude", type=float, default=d_plan.amplitude_fraction, metavar="F",
                       help=f"drawn states have max |p(z,0)| below F B (default {d_plan.amplitude_fraction:g})")
     plan.add_argument("--dt", type=float, default=d_plan.dt, metavar="DT", help=f"time step (default {d_plan.dt:g})")
@@ -116,7 +119,7 @@ def _problem(args: argparse.Namespace) -> DesignProblem:
                                     max_saturated_fraction=args.max_saturation, max_abs_x=args.max_x,
                                     max_abs_ub=args.max_ub, convergence_rtol=args.rtol)
         plan = SimulationPlan(t_end=args.t_end, dt=args.dt, dz=args.dz, drawn=args.ensemble,
-                              amplitude_fraction=args.amplitude, seed=args.seed)
+                              amplitude_fraction=args.amplitude, seed=args.draw_seed)
     except ValueError as exc:
         raise ParameterError(str(exc).replace("Requirements.", "requirement ").replace("SimulationPlan.", "")) from None
     objective = parse_objective(args.objective)
@@ -230,7 +233,7 @@ def _print(result: DesignResult, extra: dict[str, Any]) -> None:
     print("  box (log scale): " + ", ".join(f"{n} in [{lo:g}, {hi:g}]"
                                             for n, (lo, hi) in zip(p.space.names, p.space.bounds, strict=True)))
     print(f"  simulation: continuous loop, t_end = {plan.t_end:g} s, dt = {plan.dt:g}, dz = {plan.dz:g}; ensemble: "
-          f"{'the paper state + ' if plan.include_paper_case else ''}{plan.drawn} drawn (seed {plan.seed}, "
+          f"{'the paper state + ' if plan.include_paper_case else ''}{plan.drawn} drawn (draw seed {plan.seed}, "
           f"|p(z,0)| < {plan.amplitude_fraction:g} B); verdicts re-run at dt/2")
     print(f"  requirements: certificate margin >= {req.certificate_margin:g}; |p(s,t)| <= {1 - req.barrier_margin:g} B; "
           f"|p(s,t)| <= {req.settle_tolerance:g} B on [{req.settle_time:g} s, t_end]; saturated <= "
