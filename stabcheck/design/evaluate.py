@@ -48,7 +48,8 @@ from .problem import Objective, Requirements, SimulationPlan
 from .space import SearchSpace
 
 __all__ = ["DesignProblem", "Certification", "ConvergenceEvidence", "RunEvidence", "RequirementCheck", "Evaluation", "Evaluator",
-           "ensemble_cases", "certify_candidates", "free_string_evidence", "refinement_of", "simulate_candidate", "evaluate_batch", "PENALTY"]
+           "ensemble_cases", "certify_candidates", "free_string_evidence", "refinement_of",
+           "with_simulation", "simulate_candidate", "evaluate_batch", "PENALTY"]
 
 #: fitness offsets of the three kinds of failure (above any objective value)
 PENALTY = {"uncertified": 3000.0, "margin": 2000.0, "requirements": 1000.0}
@@ -240,6 +241,20 @@ def refinement_of(problem: DesignProblem, evaluation: Evaluation, cases: Sequenc
     if runs is None:
         return ConvergenceEvidence(False, (), (why,))
     return convergence_evidence(problem, evaluation.values, cases, runs, evaluation.checks)
+
+
+def with_simulation(problem: DesignProblem, evaluation: Evaluation, cases: Sequence[Case]) -> Evaluation:
+    """``evaluation`` with its ensemble simulated and checked even where the certificate stopped it
+    (for the side-by-side comparison of the base gains); its stage and fitness are unchanged."""
+    if evaluation.runs:
+        return evaluation
+    runs, why = simulate_candidate(problem, evaluation.values, cases)
+    if runs is None:
+        return replace(evaluation, note=why)
+    gains = problem.gains(evaluation.values)
+    evidence = tuple(_evidence(r, c.label, gains, problem.requirements) for r, c in zip(runs, cases, strict=True))
+    return replace(evaluation, runs=evidence, checks=tuple(requirement_checks(evidence, problem.requirements)),
+                   note=evaluation.note or f"simulated for comparison; the search stopped it at stage {evaluation.stage}")
 
 
 def simulate_candidate(problem: DesignProblem, values: Mapping[str, float], cases: Sequence[Case],

@@ -38,6 +38,7 @@ from .evaluate import (
     evaluate_batch,
     free_string_evidence,
     refinement_of,
+    with_simulation,
 )
 
 __all__ = ["DesignResult", "optimise", "DEFAULT_BUDGET", "INITIAL_STEP"]
@@ -229,6 +230,7 @@ def optimise(problem: DesignProblem, *, budget: int = DEFAULT_BUDGET, seed: int 
     free: tuple[RunEvidence, ...] = ()
     refinement = None
     if real:
+        baseline = with_simulation(problem, baseline, cases)
         free = free_string_evidence(problem, cases)
         working = [e for e in history if e.working]
         if not working:
