@@ -197,7 +197,7 @@ def _figures(result: DesignResult, folder: Path) -> list[Path]:
         controlled = simulate_cases(design, [case], settings)[0].trajectory
         free = sim.simulate(problem.plant, design.gains, free=True, t_end=settings.t_end, dt=settings.dt,
                             dz=settings.dz, store_every=settings.store_every)
-        written += paper_figures(controlled, free, folder)
+        written += list(dict.fromkeys(paper_figures(controlled, free, folder)))
     rows = result.tradeoff()
     fig, ax = plt.subplots(figsize=(6, 4))
     if rows:
@@ -207,7 +207,7 @@ def _figures(result: DesignResult, folder: Path) -> list[Path]:
                        label=label)
         front = sorted((r for r in rows if r["front"]), key=lambda r: r["certificate_margin"])
         ax.plot([r["certificate_margin"] for r in front], [r["objective"] for r in front], "k--", lw=0.8,
-                label="front")
+                label="front (working)" if any(r["working"] for r in rows) else "front (all simulated)")
         ax.legend(fontsize=8)
     ax.set_xlabel("certificate margin (smallest normalised slack)")
     ax.set_ylabel(f"objective: {problem.objective.describe()}")

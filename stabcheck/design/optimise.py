@@ -103,18 +103,21 @@ class DesignResult:
                     "simulated": len(simulated)} for n in names}
 
     def tradeoff(self) -> list[dict[str, Any]]:
-        """Objective against certificate margin over the simulated candidates, and which are on the
-        front (no other candidate has both a larger margin and a smaller objective)."""
+        """Objective against certificate margin over the simulated candidates; ``front`` marks the
+        working candidates (all simulated ones when none works) that no other such candidate beats
+        in both (a larger margin and a smaller objective)."""
         pts = [e for e in self.history if e.objective is not None and e.certificate_margin is not None]
-        rows = []
-        for e in pts:
+        pool = [e for e in pts if e.working] or pts
+
+        def beaten(e: Evaluation) -> bool:
             assert e.objective is not None and e.certificate_margin is not None
-            dominated = any(o.objective is not None and o.certificate_margin is not None
-                            and o.objective <= e.objective and o.certificate_margin >= e.certificate_margin
-                            and (o.objective < e.objective or o.certificate_margin > e.certificate_margin)
-                            for o in pts)
-            rows.append({"gains": dict(e.values), "certificate_margin": e.certificate_margin,
-                         "objective": e.objective, "working": e.working, "front": not dominated})
+            return any(o.objective is not None and o.certificate_margin is not None
+                       and o.objective <= e.objective and o.certificate_margin >= e.certificate_margin
+                       and (o.objective < e.objective or o.certificate_margin > e.certificate_margin)
+                       for o in pool)
+
+        rows = [{"gains": dict(e.values), "certificate_margin": e.certificate_margin, "objective": e.objective,
+                 "working": e.working, "front": e in pool and not beaten(e)} for e in pts]
         return sorted(rows, key=lambda r: r["certificate_margin"])
 
     def proved_unmeetable(self) -> list[str]:

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from fractions import Fraction
 
 import pytest
 
-from stabcheck.design.evaluate import DesignProblem, Evaluation, certify_candidates
+from stabcheck.design.evaluate import Certification, DesignProblem, Evaluation, certify_candidates
 from stabcheck.design.optimise import optimise
 from stabcheck.design.space import SearchSpace
 from stabcheck.model.conditions import condition_set
@@ -82,3 +83,31 @@ def test_real_certificate_as_the_hard_constraint() -> None:
         assert again.feasible and again.min_slack == e.certification.min_slack
     # k2 <= 1/2 violates (50) exactly: never working
     assert all(e.values["k2"] > 0.5 for e in working)
+
+
+def test_tradeoff_front_is_among_working_designs() -> None:
+    """Planted: objective and margin from the gains; the front is the working candidates no other
+    working candidate beats in both, and a failing candidate is never on it."""
+    problem = _problem(("k1", "k2"), ((0.01, 100.0), (0.01, 100.0)))
+
+    def evaluate(cands: Sequence[Mapping[str, float]]) -> list[Evaluation]:
+        out = []
+        for c in cands:
+            objective, margin, ok = math.log10(c["k1"]) ** 2, 1.0 / (1.0 + c["k2"]), c["k2"] > 1.0
+            cert = Certification(True, 1.0, Fraction(repr(margin)), None, "planted")
+            out.append(Evaluation(dict(c), objective if ok else 1000.0 + objective, ok, cert, objective=objective,
+                                  stage="working" if ok else "requirements"))
+        return out
+
+    result = optimise(problem, budget=40, seed=0, evaluator=evaluate)
+    rows = result.tradeoff()
+    front = [r for r in rows if r["front"]]
+    assert front and all(r["working"] for r in front)
+    working = [r for r in rows if r["working"]]
+    for r in front:
+        assert not any(o["objective"] < r["objective"] and o["certificate_margin"] > r["certificate_margin"]
+                       for o in working)
+    for r in working:
+        if not r["front"]:
+            assert any(o["objective"] <= r["objective"] and o["certificate_margin"] >= r["certificate_margin"]
+                       for o in front)
