@@ -99,6 +99,9 @@ def register(sub: Any, common_parser: Any) -> None:
     req.add_argument("--max-x", type=float, default=d.max_abs_x, metavar="X", help=f"|x| bound (default {d.max_abs_x:g})")
     req.add_argument("--max-ub", type=float, default=d.max_abs_ub, metavar="K",
                      help=f"|ub| <= K uM (default {d.max_abs_ub:g})")
+    req.add_argument("--require-bound61", action="store_true",
+                     help="also require R(0) of (61) at the paper's initial state below B (the theorem itself "
+                          "guaranteeing the constraint); refused without a search where it is proved impossible")
     req.add_argument("--rtol", type=float, default=d.convergence_rtol, metavar="R",
                      help=f"dt/2 agreement, relative to each quantity's size (default {d.convergence_rtol:g})")
     parser.add_argument("--plots", metavar="DIR", default=None,
@@ -117,7 +120,8 @@ def _problem(args: argparse.Namespace) -> DesignProblem:
         requirements = Requirements(certificate_margin=args.cert_margin, barrier_margin=args.barrier_margin,
                                     settle_tolerance=args.settle_tol, settle_time=args.settle_time,
                                     max_saturated_fraction=args.max_saturation, max_abs_x=args.max_x,
-                                    max_abs_ub=args.max_ub, convergence_rtol=args.rtol)
+                                    max_abs_ub=args.max_ub, convergence_rtol=args.rtol,
+                                    bound61_at_start=args.require_bound61)
         plan = SimulationPlan(t_end=args.t_end, dt=args.dt, dz=args.dz, drawn=args.ensemble,
                               amplitude_fraction=args.amplitude, seed=args.draw_seed)
     except ValueError as exc:
@@ -245,7 +249,8 @@ def _print(result: DesignResult, extra: dict[str, Any]) -> None:
     chosen = result.best if result.best is not None else result.best_found
     print()
     print("FOUND a design meeting every requirement" if result.found else
-          f"NO design in the box meets every requirement; binding: {result.binding}")
+          f"NO design in the box meets every requirement; binding: {result.binding}"
+          + (" (proved for the whole box, no search run)" if result.proved_binding else ""))
     print("  " + ("design" if result.found else "nearest miss") + ": "
           + ", ".join(f"{k} = {v:g}" for k, v in chosen.values.items())
           + f"; certificate margin {_fmt(chosen.certificate_margin)}; objective {_fmt(chosen.objective)}")

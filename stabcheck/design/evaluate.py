@@ -36,12 +36,14 @@ from sim import Disturbance, simulate_ensemble
 from sim.converge import compare_runs
 from sim.monitors import Monitors, compute_monitors
 from stabcheck.model.conditions import ConditionSet
-from stabcheck.model.params import AUX_FIELDS, Design, Gains, Plant, rational_entry
+from stabcheck.model.constants import bound61, rho0
+from stabcheck.model.params import AUX_FIELDS, Auxiliary, Design, Gains, Plant, rational_entry
 from stabcheck.search.certify import CertificationError, certified_verdict
 from stabcheck.search.optimum import certified_optimum
 from stabcheck.search.scan import decide_batch
 from stabcheck.validation.cases import Case, paper_case
 from stabcheck.validation.draw import draw_cases
+from stabcheck.validation.lyapunov import lyapunov_functional
 from stabcheck.validation.simulation import REFUSALS, Run, RunSettings, simulate_cases
 
 from .problem import Objective, Requirements, SimulationPlan
@@ -49,7 +51,7 @@ from .space import SearchSpace
 
 __all__ = ["DesignProblem", "Certification", "ConvergenceEvidence", "RunEvidence", "RequirementCheck", "Evaluation", "Evaluator",
            "ensemble_cases", "certify_candidates", "free_string_evidence", "refinement_of",
-           "with_simulation", "simulate_candidate", "evaluate_batch", "PENALTY"]
+           "with_simulation", "bound61_at_start", "simulate_candidate", "evaluate_batch", "PENALTY"]
 
 #: fitness offsets of the three kinds of failure (above any objective value)
 PENALTY = {"uncertified": 3000.0, "margin": 2000.0, "requirements": 1000.0}
@@ -217,6 +219,24 @@ def _evidence(run: Run, label: str, gains: Gains, req: Requirements) -> RunEvide
                        1.0 - mon.max_abs_boundary_deflection / B, settling, residual, mon.saturated_fraction,
                        x_abs, mon.max_abs_ub / uM, energy, mon.nussbaum_integral, mon.resolved,
                        mon.max_phase_step, mon.verdict)
+
+
+def bound61_at_start(problem: DesignProblem, e: Evaluation | Mapping[str, float],
+                     cert: Certification | None = None) -> float | None:
+    """R(0) of (61), sqrt(2 s/(zeta sigma1 T) [H(0) + rho0/sigma]), at the paper's initial state and the
+    candidate's certified point (None without one).  H(0) of (31) from the simulator's first stored level
+    (v1, v2, v3 as the controller computes them; the quadratures of :mod:`stabcheck.validation.lyapunov`)."""
+    values = e.values if isinstance(e, Evaluation) else dict(e)
+    cert = e.certification if isinstance(e, Evaluation) else cert
+    if cert is None or not cert.feasible or cert.point is None or not problem.plan.include_paper_case:
+        return None
+    design = problem.design(values)
+    settings = replace(problem.settings(), t_end=2 * problem.plan.dt * problem.plan.store_every)
+    run = simulate_cases(design, [paper_case(float(problem.plant.s))], settings)[0]
+    aux = Auxiliary(**cert.point)
+    H0 = float(lyapunov_functional(run, design.plant, design.gains, aux).H[0])
+    v = problem.condition_set.values(design.plant, design.gains, aux, exact=False)
+    return bound61(v, H0, float(rho0(v)))
 
 
 def free_string_evidence(problem: DesignProblem, cases: Sequence[Case]) -> tuple[RunEvidence, ...]:
@@ -457,6 +477,12 @@ def evaluate_batch(problem: DesignProblem, candidates: Sequence[Mapping[str, flo
         gains = problem.gains(values)
         evidence = [_evidence(r, c.label, gains, req) for r, c in zip(runs, cases, strict=True)]
         checks = requirement_checks(evidence, req)
+        if req.bound61_at_start:
+            r0 = bound61_at_start(problem, values, cert)
+            ratio = float("inf") if r0 is None else r0 / float(problem.base.B)
+            checks.append(RequirementCheck("bound61_at_start", ratio, 1.0, _clip(ratio - 1.0) if ratio >= 1.0 else 0.0,
+                                           "R(0) of (61) at the paper's initial state below B (the theorem "
+                                           "itself guarantees the constraint)"))
         terms = objective_terms(problem, evidence, cert)
         objective = problem.objective.value(terms)
         violation = sum(c.violation for c in checks)

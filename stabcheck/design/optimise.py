@@ -68,6 +68,7 @@ class DesignResult:
     notes: tuple[str, ...] = field(default=())
     free_string: tuple[RunEvidence, ...] = ()
     nearest_miss_refinement: ConvergenceEvidence | None = None
+    proved_binding: str | None = None      # a requirement proved unmeetable over the box (no search run)
 
     @property
     def found(self) -> bool:
@@ -87,7 +88,9 @@ class DesignResult:
     @property
     def binding(self) -> str | None:
         """The requirement that the nearest miss fails worst (None when a design works)."""
-        return None if self.found else self.best_found.binding
+        if self.found:
+            return None
+        return self.proved_binding or self.best_found.binding
 
     def stage_counts(self) -> dict[str, int]:
         out: dict[str, int] = {}
@@ -142,6 +145,7 @@ class DesignResult:
             "best": None if best is None else best.to_dict(),
             "best_found": self.best_found.to_dict(),
             "binding": self.binding,
+            "proved_unmeetable_requirement": self.proved_binding,
             "baseline": self.baseline.to_dict(),
             "requirement_rates": self.requirement_rates(),
             "tradeoff": self.tradeoff(),
@@ -188,12 +192,19 @@ def optimise(problem: DesignProblem, *, budget: int = DEFAULT_BUDGET, seed: int 
     else:
         run_batch = evaluator
     t0 = time.monotonic()
+    initial = _initial_state_bounds(problem)
     base_values = {n: float(getattr(problem.base, n)) for n in space.names} if start is None else dict(start)
     x0 = space.unit(base_values)
     baseline_values = space.values(x0)
     baseline = run_batch([baseline_values])[0]
     cache: dict[tuple[float, ...], Evaluation] = {tuple(baseline_values[n] for n in space.names): baseline}
     history: list[Evaluation] = [baseline]
+    if problem.requirements.bound61_at_start and any(b.bound61_vacuous_in_box for b in initial):
+        # proved before searching (stabcheck.design.analysis): R(0) >= B for every design in the box
+        return DesignResult(problem, baseline, tuple(history), 0, "proved unmeetable: bound61_at_start", initial,
+                            time.monotonic() - t0, 0, int(budget), int(seed),
+                            ("the search was not run: R(0) of (61) at the paper's initial state is at least "
+                             "B for every design in the box (exact)",), proved_binding="bound61_at_start")
     opts: dict[str, Any] = {"bounds": [0.0, 1.0], "seed": int(seed) + 1, "verbose": -9,
                             "maxfevals": max(1, int(budget) - 1), "tolx": 1e-7, "tolfun": 1e-10}
     if popsize is not None:
@@ -239,5 +250,5 @@ def optimise(problem: DesignProblem, *, budget: int = DEFAULT_BUDGET, seed: int 
         if not working:
             refinement = refinement_of(problem, min(history, key=lambda e: e.fitness), cases)
     return DesignResult(problem, baseline, tuple(history), generations, stop or "budget",
-                        _initial_state_bounds(problem), time.monotonic() - t0, es.popsize, int(budget), int(seed),
+                        initial, time.monotonic() - t0, es.popsize, int(budget), int(seed),
                         tuple(notes), free, refinement)

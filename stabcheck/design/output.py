@@ -8,17 +8,12 @@ without such a decimal is an error, never a silent rounding).
 
 from __future__ import annotations
 
-from dataclasses import replace
 from fractions import Fraction
 from typing import Any
 
-from stabcheck.model.constants import bound61, rho0
-from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Auxiliary, Gains, Plant
-from stabcheck.validation.cases import paper_case
-from stabcheck.validation.lyapunov import lyapunov_functional
-from stabcheck.validation.simulation import simulate_cases
+from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, Plant
 
-from .evaluate import DesignProblem, Evaluation
+from .evaluate import Evaluation, bound61_at_start
 from .optimise import DesignResult
 
 __all__ = ["design_toml", "side_by_side", "bound61_at_start"]
@@ -39,22 +34,6 @@ def design_toml(plant: Plant, gains: Gains, header: list[str] | None = None) -> 
     lines += ["", "[gains]"]
     lines += [f"{n} = {_decimal(n, getattr(gains, n))}" for n in GAIN_FIELDS]
     return "\n".join(lines) + "\n"
-
-
-def bound61_at_start(problem: DesignProblem, e: Evaluation) -> float | None:
-    """R(0) of (61), sqrt(2 s/(zeta sigma1 T) [H(0) + rho0/sigma]), at the paper's initial state and the
-    candidate's certified point (None without one).  H(0) of (31) from the simulator's first stored level
-    (v1, v2, v3 as the controller computes them; the quadratures of :mod:`stabcheck.validation.lyapunov`)."""
-    cert = e.certification
-    if cert is None or not cert.feasible or cert.point is None or not problem.plan.include_paper_case:
-        return None
-    design = problem.design(e.values)
-    settings = replace(problem.settings(), t_end=2 * problem.plan.dt * problem.plan.store_every)
-    run = simulate_cases(design, [paper_case(float(problem.plant.s))], settings)[0]
-    aux = Auxiliary(**cert.point)
-    H0 = float(lyapunov_functional(run, design.plant, design.gains, aux).H[0])
-    v = problem.condition_set.values(design.plant, design.gains, aux, exact=False)
-    return bound61(v, H0, float(rho0(v)))
 
 
 def _column(e: Evaluation) -> dict[str, Any]:

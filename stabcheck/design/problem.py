@@ -35,7 +35,9 @@ class Requirements:
       controller states on the horizon);
     * every run completes, is finite, resolves x's phase and the loop's growing rates by dt
       (:attr:`sim.monitors.Monitors.resolved`), and its verdicts are the same at dt/2 with the
-      trajectories within ``convergence_rtol`` of their sizes.
+      trajectories within ``convergence_rtol`` of their sizes;
+    * ``bound61_at_start`` (off by default): the right-hand side R(0) of (61) at the paper's initial
+      state and the certified point is below B, i.e. the theorem itself guarantees |p| < B.
     """
 
     certificate_margin: float = 0.01
@@ -46,6 +48,7 @@ class Requirements:
     max_abs_x: float = 100.0
     max_abs_ub: float = 10.0
     convergence_rtol: float = 0.02
+    bound61_at_start: bool = False
 
     def __post_init__(self) -> None:
         checks = (("certificate_margin", 0.0, 1.0), ("barrier_margin", 0.0, 1.0), ("settle_tolerance", 0.0, 1.0),

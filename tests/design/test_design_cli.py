@@ -123,3 +123,28 @@ def test_written_toml_is_the_certified_design(found) -> None:
     assert text.startswith("# written by: python -m stabcheck design")
     plant, gains, _ = load_toml(out)
     assert float(gains.k2) == 29.0721 and float(gains.omega_x) == 6.54855e-08 and float(gains.uM) == 0.25
+
+
+def test_a_requirement_proved_unmeetable_is_refused_without_a_search(capsys, tmp_path) -> None:
+    out = tmp_path / "d.toml"
+    code, stdout, _ = run(capsys, "design", "--gains", "paper", *START, "--free", "k1,k3", "--out", str(out),
+                          "--quiet", "--json", "--require-bound61", *LOOSE)
+    assert code == 1 and not out.exists()
+    data = json.loads(stdout)
+    assert data["binding"] == "bound61_at_start" and data["proved_unmeetable_requirement"] == "bound61_at_start"
+    assert data["search"]["evaluations"] == 1 and data["search"]["generations"] == 0
+    assert data["initial_state"][0]["bound61_vacuous_in_box"]
+    assert data["initial_state"][0]["bound61_t0_lower_bound_box"] > data["initial_state"][0]["B"]
+
+
+def test_the_bound61_requirement_is_checked_on_a_candidate(found) -> None:
+    """Without the proof's shortcut, the check itself: R(0) at the certified point is far above B."""
+    _, out, data = found
+    plant, gains, _ = load_toml(out)
+    problem = DesignProblem(plant, gains, SearchSpace(("k1",), ((1e-3, 10.0),)), condition_set("sharpened"),
+                            Requirements(settle_tolerance=0.5, settle_time=1.0, max_saturated_fraction=0.99,
+                                         max_abs_ub=100.0, bound61_at_start=True),
+                            SimulationPlan(t_end=1.5, drawn=1))
+    e = evaluate_batch(problem, [{"k1": float(gains.k1)}])[0]
+    check = next(c for c in e.checks if c.name == "bound61_at_start")
+    assert not check.met and check.value > 10 and not e.working and e.binding == "bound61_at_start"
