@@ -13,10 +13,11 @@ import pytest
 
 from stabcheck.cli import main
 from stabcheck.design.evaluate import DesignProblem, evaluate_batch
-from stabcheck.design.problem import Requirements, SimulationPlan
+from stabcheck.design.problem import Objective, Requirements, SimulationPlan
 from stabcheck.design.space import SearchSpace
 from stabcheck.model.conditions import check_point, condition_set
 from stabcheck.model.params import Auxiliary, load_toml
+from stabcheck.search.optimum import certified_optimum
 
 #: a certified design (sharpened) whose loop meets the loose requirements below on a short horizon
 START = ["--set", "k1=0.0747141", "--set", "k2=29.0721", "--set", "k3=0.713404", "--set", "k4=4.98328",
@@ -64,7 +65,7 @@ def found(tmp_path_factory):
     buffer = io.StringIO()
     with contextlib.redirect_stdout(buffer):
         code = main(["design", "--gains", "paper", *START, "--free", "k1,k3", "--out", str(out), "--budget", "3",
-                     "--json", "--quiet", *LOOSE])
+                     "--json", "--quiet", "--plots", str(folder / "figs"), *LOOSE])
     return code, out, json.loads(buffer.getvalue())
 
 
@@ -148,3 +149,23 @@ def test_the_bound61_requirement_is_checked_on_a_candidate(found) -> None:
     e = evaluate_batch(problem, [{"k1": float(gains.k1)}])[0]
     check = next(c for c in e.checks if c.name == "bound61_at_start")
     assert not check.met and check.value > 10 and not e.working and e.binding == "bound61_at_start"
+
+
+def test_figures_of_the_design_are_written(found) -> None:
+    _, out, data = found
+    names = {Path(p).name for p in data["plots"]}
+    assert {"fig3_deflection_controlled.png", "fig5_boundary_controlled.png", "fig6_command_ub.png",
+            "fig7_input_u.png", "design_tradeoff.png"} <= names
+    assert all(Path(p).stat().st_size > 1000 for p in data["plots"])
+
+
+def test_decay_rate_objective_is_the_certified_optimum(found) -> None:
+    _, out, _ = found
+    plant, gains, _ = load_toml(out)
+    problem = DesignProblem(plant, gains, SearchSpace(("k1",), ((1e-3, 10.0),)), condition_set("sharpened"),
+                            Requirements(settle_tolerance=0.5, settle_time=1.0, max_saturated_fraction=0.99,
+                                         max_abs_ub=100.0),
+                            SimulationPlan(t_end=1.5, drawn=1), Objective((("decay-rate", 1.0),)))
+    e = evaluate_batch(problem, [{"k1": float(gains.k1)}], check_convergence=False)[0]
+    opt = certified_optimum(condition_set("sharpened"), plant, gains, "decay-rate")
+    assert opt is not None and e.objective == -float(opt.value) < 0
