@@ -11,7 +11,8 @@ Every gain term is <= 0, hence for every positive gain
     |gamma2(0)| >= L = y1/gap - T w                                    (the demand),
 
 and v3(0) = uo(0) - gamma2(0) = (kappa2 + kappa3/gap) V + L  (9).  The Lyapunov functional
-obeys H(0) >= sigma1 (Ha + Hb) >= sigma1 M v3(0)^2 / 2 ((26), (36)), and (44) allows
+obeys H(0) >= sigma1 (Ha + Hb) >= sigma1 M v3(0)^2 / 2 ((26), and (36), which holds at every
+point with Lemma 3's 0 < varpi < 1), and (44) allows
 zeta <= 2 kappa3 / T, so the right-hand side R(0) of (61) satisfies
 
     R(0)^2 >= s M v3(0)^2 / (zeta T) >= s M v3(0)^2 / (2 kappa3)
@@ -19,7 +20,7 @@ zeta <= 2 kappa3 / T, so the right-hand side R(0) of (61) satisfies
 
 increasing in kappa1 and kappa2.  At the smallest kappa1, kappa2 of a box this is a lower
 bound of (61) at the initial state over the whole box (every kappa3, kappa4, kappa, omega_x,
-every auxiliary point); with kappa1, kappa2 -> 0 (V -> gap w) it is 2 s M L w, a bound for
+every auxiliary point satisfying (44) and Lemma 3); with kappa1, kappa2 -> 0 (V -> gap w) it is 2 s M L w, a bound for
 every positive gain.  All of it in exact rational arithmetic (squares compared with B^2).
 """
 
@@ -68,7 +69,7 @@ class InitialStateBound:
                "whatever the gains"]
         out.append(f"the theorem's bound (61) at this initial state is R(0) >= {float(self.bound61_squared_box) ** 0.5:.6g} m "
                    f"for every design in the box (kappa1 >= {float(self.k1_low):g}, kappa2 >= {float(self.k2_low):g}, "
-                   f"any other gain, any auxiliary point satisfying (44)) and R(0) >= "
+                   f"any other gain, any auxiliary point satisfying (44) and Lemma 3) and R(0) >= "
                    f"{float(self.bound61_squared_all) ** 0.5:.6g} m for every positive gain, against B = {float(self.B):g} m: "
                    + ("(61) cannot certify |p(z,t)| < B from this state for any gain (proved, exact)"
                       if self.bound61_vacuous_everywhere else

@@ -44,6 +44,9 @@ def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
     (["--free", "k1", "--settle-time", "9"], "must be shorter than the horizon"),
     (["--free", "k1", "--max-saturation", "1.5"], "max_saturated_fraction"),
     (["--free", "k1", "--budget", "1"], "--budget 1"),
+    (["--free", "k1", "--dz", "0.03"], "dz = 0.03 does not divide s"),
+    (["--free", "k1", "--dt", "0.01"], "stability limit"),
+    (["--free", "k1", "--draw-seed", "-1"], "seed"),
 ])
 def test_bad_input_is_exit_2_with_a_named_error_and_nothing_written(capsys, tmp_path, extra, named) -> None:
     out = tmp_path / "d.toml"
