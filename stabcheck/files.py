@@ -82,11 +82,20 @@ def check_output_dir(path: str | Path, option: str) -> Path:
     return target
 
 
+def _umask() -> int:
+    """The process's umask (read by setting and restoring it)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path`` (same suffix), then move it into place.
 
     The temporary file keeps ``path``'s suffix, so writers that infer the format from it
-    (matplotlib's ``savefig``) behave as for ``path``; on any exception it is removed.
+    (matplotlib's ``savefig``) behave as for ``path``; on any exception it is removed.  The file
+    gets the permissions an ordinary ``open(path, "w")`` would give (0666 less the umask), not the
+    private 0600 of a temporary file.
     """
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -95,6 +104,7 @@ def atomic_write(path: str | Path, write: Callable[[Path], object]) -> Path:
     tmp = Path(tmp_name)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(OSError):

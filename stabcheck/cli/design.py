@@ -74,7 +74,8 @@ def register(sub: Any, common_parser: Any) -> None:
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="seed of CMA-ES (default 0)")
     plan = parser.add_argument_group("simulation")
     d_plan = SimulationPlan()
-    plan.add_argument("--t-end", type=float, default=d_plan.t_end, metavar="T", help=f"horizon [s] (default {d_plan.t_end:g})")
+    plan.add_argument("--t-end", type=float, default=d_plan.t_end, metavar="T",
+                      help=f"horizon [s] (default {d_plan.t_end:g})")
     plan.add_argument("--ensemble", type=int, default=d_plan.drawn, metavar="N",
                       help=f"drawn initial states besides the paper's (default {d_plan.drawn})")
     plan.add_argument("--draw-seed", type=int, default=d_plan.seed, metavar="S",
@@ -96,7 +97,8 @@ def register(sub: Any, common_parser: Any) -> None:
                      help=f"settled from this time on [s] (default {d.settle_time:g})")
     req.add_argument("--max-saturation", type=float, default=d.max_saturated_fraction, metavar="F",
                      help=f"saturated at most this fraction of the time (default {d.max_saturated_fraction:g})")
-    req.add_argument("--max-x", type=float, default=d.max_abs_x, metavar="X", help=f"|x| bound (default {d.max_abs_x:g})")
+    req.add_argument("--max-x", type=float, default=d.max_abs_x, metavar="X",
+                     help=f"|x| bound (default {d.max_abs_x:g})")
     req.add_argument("--max-ub", type=float, default=d.max_abs_ub, metavar="K",
                      help=f"|ub| <= K uM (default {d.max_abs_ub:g})")
     req.add_argument("--require-bound61", action="store_true",
@@ -239,7 +241,8 @@ def _print(result: DesignResult, extra: dict[str, Any]) -> None:
     print(f"  simulation: continuous loop, t_end = {plan.t_end:g} s, dt = {plan.dt:g}, dz = {plan.dz:g}; ensemble: "
           f"{'the paper state + ' if plan.include_paper_case else ''}{plan.drawn} drawn (draw seed {plan.seed}, "
           f"|p(z,0)| < {plan.amplitude_fraction:g} B); verdicts re-run at dt/2")
-    print(f"  requirements: certificate margin >= {req.certificate_margin:g}; |p(s,t)| <= {1 - req.barrier_margin:g} B; "
+    print(f"  requirements: certificate margin >= {req.certificate_margin:g}; "
+          f"|p(s,t)| <= {1 - req.barrier_margin:g} B; "
           f"|p(s,t)| <= {req.settle_tolerance:g} B on [{req.settle_time:g} s, t_end]; saturated <= "
           f"{req.max_saturated_fraction:g} of the time; |x| <= {req.max_abs_x:g}; |ub| <= {req.max_abs_ub:g} uM; "
           f"converged at dt/2 within {req.convergence_rtol:g}")
@@ -255,7 +258,8 @@ def _print(result: DesignResult, extra: dict[str, Any]) -> None:
           + ", ".join(f"{k} = {v:g}" for k, v in chosen.values.items())
           + f"; certificate margin {_fmt(chosen.certificate_margin)}; objective {_fmt(chosen.objective)}")
     for c in chosen.checks:
-        print(f"    {'ok  ' if c.met else 'FAIL'} {c.name:<11} {_fmt(c.value):>10} (limit {_fmt(c.limit)}): {c.description}")
+        print(f"    {'ok  ' if c.met else 'FAIL'} {c.name:<11} {_fmt(c.value):>10} (limit {_fmt(c.limit)}): "
+              f"{c.description}")
     if chosen.runs:
         print(f"    {'run':<8} {'max|p(s,t)|':>11} {'settle [s]':>10} {'saturated':>9} {'max|x|':>9} {'max|ub|/uM':>10}"
               f" {'energy':>8}  resolved")
@@ -294,7 +298,8 @@ def _print_side_by_side(table: dict[str, Any]) -> None:
     print(f"\n{table['title']}: " + " vs ".join(names))
     rows = (("certified", "certified", ""), ("certificate margin", "certificate_margin", ".4g"),
             ("R(0) of (61) [m]", "bound61_t0", ".4g"), ("max |p(s,t)| [m]", "max_abs_boundary_deflection", ".4g"),
-            ("worst settling [s]", "worst_settling_time", ".4g"), ("worst saturated", "worst_saturated_fraction", ".3f"),
+            ("worst settling [s]", "worst_settling_time", ".4g"),
+            ("worst saturated", "worst_saturated_fraction", ".3f"),
             ("max |x|", "max_abs_x", ".4g"), ("works", "working", ""))
     for label, key, spec in rows:
         print(f"  {label:<20} " + "  ".join(f"{_fmt(c.get(key), spec) if spec else str(c.get(key)):>14}" for c in cols))

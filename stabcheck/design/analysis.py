@@ -67,10 +67,12 @@ class InitialStateBound:
                f"demands |gamma2(0)| >= y1/(B^2 - y1^2) - T p'(s,0) = {float(self.demand):.6g} N for every positive "
                f"gain, {float(self.demand / self.uM):.4g} times uM = {float(self.uM):g} N: the input starts saturated "
                "whatever the gains"]
-        out.append(f"the theorem's bound (61) at this initial state is R(0) >= {float(self.bound61_squared_box) ** 0.5:.6g} m "
+        out.append("the theorem's bound (61) at this initial state is R(0) >= "
+                   f"{float(self.bound61_squared_box) ** 0.5:.6g} m "
                    f"for every design in the box (kappa1 >= {float(self.k1_low):g}, kappa2 >= {float(self.k2_low):g}, "
                    f"any other gain, any auxiliary point satisfying (44) and Lemma 3) and R(0) >= "
-                   f"{float(self.bound61_squared_all) ** 0.5:.6g} m for every positive gain, against B = {float(self.B):g} m: "
+                   f"{float(self.bound61_squared_all) ** 0.5:.6g} m for every positive gain, "
+                   f"against B = {float(self.B):g} m: "
                    + ("(61) cannot certify |p(z,t)| < B from this state for any gain (proved, exact)"
                       if self.bound61_vacuous_everywhere else
                       "(61) cannot certify |p(z,t)| < B for any design in the box (proved, exact)"

@@ -49,7 +49,8 @@ from stabcheck.validation.simulation import REFUSALS, Run, RunSettings, simulate
 from .problem import Objective, Requirements, SimulationPlan
 from .space import SearchSpace
 
-__all__ = ["DesignProblem", "Certification", "ConvergenceEvidence", "RunEvidence", "RequirementCheck", "Evaluation", "Evaluator",
+__all__ = ["DesignProblem", "Certification", "ConvergenceEvidence", "RunEvidence", "RequirementCheck", "Evaluation",
+           "Evaluator",
            "ensemble_cases", "certify_candidates", "free_string_evidence", "refinement_of",
            "with_simulation", "bound61_at_start", "simulate_candidate", "evaluate_batch", "PENALTY"]
 
@@ -274,7 +275,8 @@ def with_simulation(problem: DesignProblem, evaluation: Evaluation, cases: Seque
     gains = problem.gains(evaluation.values)
     evidence = tuple(_evidence(r, c.label, gains, problem.requirements) for r, c in zip(runs, cases, strict=True))
     return replace(evaluation, runs=evidence, checks=tuple(requirement_checks(evidence, problem.requirements)),
-                   note=evaluation.note or f"simulated for comparison; the search stopped it at stage {evaluation.stage}")
+                   note=evaluation.note
+                   or f"simulated for comparison; the search stopped it at stage {evaluation.stage}")
 
 
 def simulate_candidate(problem: DesignProblem, values: Mapping[str, float], cases: Sequence[Case],

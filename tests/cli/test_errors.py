@@ -240,3 +240,15 @@ def test_every_command_has_worked_examples_and_json(capsys: pytest.CaptureFixtur
     assert code == 0
     assert "examples:" in text and "python -m stabcheck " in text.split("examples:")[1]
     assert "--json" in text
+
+
+def test_atomic_write_gives_ordinary_permissions(tmp_path: Path) -> None:
+    """A file written atomically is as readable as one written by open(): 0666 less the umask, not 0600."""
+    import os
+
+    mask = os.umask(0o022)
+    try:
+        path = atomic_write_text(tmp_path / "out.md", "x")
+    finally:
+        os.umask(mask)
+    assert (path.stat().st_mode & 0o777) == 0o644
