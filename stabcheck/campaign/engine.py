@@ -1,0 +1,223 @@
+"""The engine: the cases a store still lacks, in batches, on a Dask cluster; each result stored as it lands.
+
+:func:`run_campaign` works out the missing case indices (:meth:`Store.missing`), cuts them
+into batches of ``spec.batch`` consecutive indices, and keeps a bounded window of batches
+in flight on the cluster (``IN_FLIGHT_PER_WORKER`` per worker thread, so that a
+10^6-case campaign is never 10^5 futures at once); each batch that finishes is written to
+the store by the client, at once.  What can be lost:
+
+* a worker killed mid-batch: nothing.  The scheduler reruns its batches elsewhere (Dask's
+  ``allowed-failures``); a batch that kills workers that often is recorded as a failure
+  (``failures/``) and done again by the next run;
+* the client killed (Ctrl-C, kill -9, the job's time limit): the batches in flight.
+  Every finished batch is already a file; the next ``campaign run`` on the store does the
+  rest.
+
+The cluster: a ``LocalCluster`` of worker processes (one thread each: the simulator's
+kernel is compiled, the GIL is not the limit, and processes keep one case's failure from
+another's memory) sized to the machine by default, or an existing scheduler at an
+address (``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes).  The
+:class:`_Warm` worker plugin loads the compiled kernels once per worker, when it joins
+(numba's on-disk cache makes that a load, not a compilation), not once per task; the
+shared :class:`~stabcheck.campaign.tasks.Work` is sent to every worker once.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from distributed import Client, LocalCluster, WorkerPlugin, as_completed
+
+from stabcheck.campaign.spec import CampaignSpec
+from stabcheck.campaign.store import Store
+from stabcheck.campaign.tasks import Work, prepare, run_batch
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
+from stabcheck.validation.cases import paper_case
+from stabcheck.validation.simulation import RunSettings, simulate_cases
+
+__all__ = ["RunReport", "Tick", "run_campaign", "batches", "local_cluster", "IN_FLIGHT_PER_WORKER"]
+
+#: batches queued per worker thread (enough that no worker idles between two results)
+IN_FLIGHT_PER_WORKER = 3
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Progress after each stored batch: counts of this campaign, the rate of this run, failures."""
+
+    done: int
+    total: int
+    computed: int
+    failed_batches: int
+    elapsed: float
+
+    @property
+    def rate(self) -> float:
+        """Cases per second stored by this run."""
+        return self.computed / self.elapsed if self.elapsed > 0 else 0.0
+
+
+@dataclass(frozen=True)
+class RunReport:
+    """What one ``campaign run`` did."""
+
+    total: int
+    already_done: int
+    computed: int
+    failed_batches: int
+    failures: tuple[str, ...]
+    elapsed: float
+    workers: int
+    dashboard: str | None
+    identity: str
+    notes: tuple[str, ...] = field(default=())
+
+    @property
+    def complete(self) -> bool:
+        return self.already_done + self.computed == self.total
+
+    @property
+    def rate(self) -> float:
+        return self.computed / self.elapsed if self.elapsed > 0 else 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"total": self.total, "already_done": self.already_done, "computed": self.computed,
+                "complete": self.complete, "failed_batches": self.failed_batches, "failures": list(self.failures),
+                "elapsed_s": self.elapsed, "cases_per_s": self.rate, "workers": self.workers,
+                "dashboard": self.dashboard, "identity": self.identity, "notes": list(self.notes)}
+
+
+def batches(indices: Sequence[int] | np.ndarray, size: int) -> list[list[int]]:
+    """Cut sorted indices into batches of at most ``size``, each of consecutive indices."""
+    out: list[list[int]] = []
+    current: list[int] = []
+    for i in (int(x) for x in indices):
+        if current and (len(current) == size or i != current[-1] + 1):
+            out.append(current)
+            current = []
+        current.append(i)
+    if current:
+        out.append(current)
+    return out
+
+
+def warm_kernels() -> None:
+    """One tiny ensemble run, so the compiled kernels are loaded before the first task."""
+    design = Design(PAPER_PLANT, PAPER_GAINS)
+    simulate_cases(design, [paper_case()], RunSettings(t_end=2e-3, dt=1e-4, dz=0.25, store_every=1))
+
+
+class _Warm(WorkerPlugin):
+    """Loads the compiled kernels once on every worker that joins (also one that replaces a killed one)."""
+
+    name = "stabcheck-warm-kernels"
+
+    def setup(self, worker: Any) -> None:
+        warm_kernels()
+
+
+def local_cluster(workers: int | None = None) -> LocalCluster:
+    """A LocalCluster of ``workers`` processes (default: the usable cores), one thread each."""
+    n = workers if workers is not None else max(1, len(os.sched_getaffinity(0)))
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                        silence_logs=40)
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int | None, client: Client | None) -> Iterator[Client]:
+    if client is not None:
+        yield client
+        return
+    if scheduler is not None:
+        with Client(scheduler, timeout=30) as c:
+            yield c
+        return
+    with local_cluster(workers) as cluster, Client(cluster) as c:
+        yield c
+
+
+def _threads(client: Client) -> int:
+    return max(1, sum(client.nthreads().values()))
+
+
+def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = None, workers: int | None = None,
+                 client: Client | None = None, work: Work | None = None,
+                 progress: Callable[[Tick], None] | None = None,
+                 info: Callable[[str], None] | None = None,
+                 task: Callable[[Work, list[int]], Any] = run_batch) -> RunReport:
+    """Compute every case the store lacks (module docstring); returns what this run did.
+
+    ``client`` uses an existing Dask client (else ``scheduler``, else a local cluster of
+    ``workers``); ``progress`` is called after every stored batch, ``info`` with one-line
+    messages (the dashboard address); ``task`` is the batch function (tests wrap it).
+    """
+    work = prepare(spec) if work is None else work
+    total = int(store.manifest["count"])
+    todo = store.missing()
+    already = total - int(todo.size)
+    start = time.monotonic()
+    computed = failed = 0
+    errors: list[str] = []
+    dashboard: str | None = None
+    nworkers = 0
+    store.lock()
+    try:
+        if todo.size == 0:
+            return RunReport(total, already, 0, 0, (), 0.0, 0, None, work.identity,
+                             ("every case was already stored",))
+        with _client(scheduler, workers, client) as c:
+            c.register_plugin(_Warm(), name=_Warm.name)
+            dashboard = c.dashboard_link
+            nworkers = len(c.nthreads())
+            if info is not None:
+                info(f"Dask: {nworkers} workers, {_threads(c)} threads; dashboard {dashboard}")
+            shared = c.scatter(work, broadcast=True, hash=False)
+            pending = iter(batches(todo, spec.batch))
+            window = IN_FLIGHT_PER_WORKER * _threads(c)
+            flight: dict[Any, list[int]] = {}
+            queue = as_completed()
+
+            def submit(n: int) -> None:
+                for chunk in pending:
+                    fut = c.submit(task, shared, chunk, key=f"stabcheck-{work.identity}-{chunk[0]}-{chunk[-1]}",
+                                   pure=False)
+                    flight[fut] = chunk
+                    queue.add(fut)
+                    n -= 1
+                    if n <= 0:
+                        return
+
+            submit(window)
+            try:
+                for fut in queue:
+                    chunk = flight.pop(fut)
+                    if fut.status == "finished":
+                        store.write_batch(fut.result())
+                        computed += len(chunk)
+                    else:
+                        failed += 1
+                        exc = fut.exception()
+                        text = f"cases {chunk[0]}-{chunk[-1]}: {type(exc).__name__}: {exc}"
+                        errors.append(text)
+                        store.write_failure(chunk, text)
+                    fut.release()
+                    submit(1)
+                    if progress is not None:
+                        progress(Tick(already + computed, total, computed, failed, time.monotonic() - start))
+            finally:
+                for fut in flight:
+                    fut.cancel()
+        elapsed = time.monotonic() - start
+        report = RunReport(total, already, computed, failed, tuple(errors), elapsed, nworkers, dashboard,
+                           work.identity)
+        store.record_run({"started_after": already, "computed": computed, "failed_batches": failed,
+                          "elapsed_s": elapsed, "workers": nworkers, "complete": report.complete})
+        return report
+    finally:
+        store.unlock()
