@@ -178,6 +178,7 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
             if info is not None:
                 info(f"Dask: {nworkers} workers, {_threads(c)} threads; dashboard {dashboard}")
             shared = c.scatter(work, broadcast=True, hash=False)
+            start = time.monotonic()  # the rate counts computing, not the cluster's start
             pending = iter(batches(todo, spec.batch))
             window = IN_FLIGHT_PER_WORKER * _threads(c)
             flight: dict[Any, list[int]] = {}

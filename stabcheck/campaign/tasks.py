@@ -15,7 +15,8 @@ Rows (one per case; the columns of :func:`columns`, the same for every batch of 
   the stop time of a run stopped by ``left_barrier_domain``, NaN otherwise),
   ``constants_valid``, ``seconds`` (the batch's wall time over its size), ``worker``;
 * per check of :data:`~stabcheck.validation.checks.CHECK_NAMES` (:func:`slug` gives the
-  column stem): ``check.<slug>.verdict``, ``.margin``, ``.relative_margin``,
+  column stem): ``check.<slug>.verdict``, ``.candidate`` (a violation beyond the error
+  estimate on this unrefined run), ``.margin``, ``.relative_margin``,
   ``.error_estimate``, ``.worst_time``;
 * validation: the case vector ``v.<name>`` and the case as JSON ``case``;
 * perturbation: ``param.<name>`` (the perturbed values), ``feasible`` (the certified
@@ -62,8 +63,8 @@ __all__ = ["Work", "prepare", "run_batch", "columns", "slug", "result_row", "REF
 #: the status of a case the simulator refused (a bad initial state, an unstable step)
 REFUSED = "refused"
 #: per check: column suffix -> dtype
-CHECK_FIELDS = {"verdict": "str", "margin": "float", "relative_margin": "float", "error_estimate": "float",
-                "worst_time": "float"}
+CHECK_FIELDS = {"verdict": "str", "candidate": "bool", "margin": "float", "relative_margin": "float",
+                "error_estimate": "float", "worst_time": "float"}
 
 
 def slug(check_name: str) -> str:
@@ -134,7 +135,8 @@ def result_row(result: ValidationResult) -> dict[str, Any]:
                            "constants_valid": bool(result.choice.valid)}
     for c in result.checks:
         s = slug(c.name)
-        row.update({f"check.{s}.verdict": c.verdict, f"check.{s}.margin": float(c.margin),
+        row.update({f"check.{s}.verdict": c.verdict, f"check.{s}.candidate": bool(c.candidate),
+                    f"check.{s}.margin": float(c.margin),
                     f"check.{s}.relative_margin": float(c.relative_margin),
                     f"check.{s}.error_estimate": float(c.error_estimate),
                     f"check.{s}.worst_time": _num(c.worst_time)})

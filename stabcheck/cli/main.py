@@ -1,4 +1,4 @@
-"""Command line: ``python -m stabcheck [check|sweep|simulate|converge|validate|report] ...``.
+"""Command line: ``python -m stabcheck [check|sweep|simulate|converge|validate|campaign|report] ...``.
 
 ``check`` is the default subcommand, so ``python -m stabcheck --gains paper``
 checks the paper's gains.  Exit status: 0 feasible / success, 1 infeasible /
@@ -20,13 +20,14 @@ from types import ModuleType
 from typing import NoReturn
 
 from stabcheck import __version__
-from stabcheck.cli import check, converge, report, simulate, sweep, validate
+from stabcheck.cli import campaign, check, converge, report, simulate, sweep, validate
 from stabcheck.cli.common import EXIT_ERROR, EXIT_INTERRUPTED, CommandError, common_parser
 from stabcheck.model.params import ParameterError
 
 #: name -> module; the order is the order of --help.
 COMMANDS: dict[str, ModuleType] = {"check": check, "sweep": sweep, "simulate": simulate,
-                                   "converge": converge, "validate": validate, "report": report}
+                                   "converge": converge, "validate": validate, "campaign": campaign,
+                                   "report": report}
 DEFAULT_COMMAND = "check"
 
 

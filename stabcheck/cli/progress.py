@@ -18,7 +18,10 @@ LOG_INTERVAL = 10.0
 
 
 class Progress:
-    """``Progress(label)(done, total)`` or ``Progress(label).fraction(f)`` reports progress."""
+    """``Progress(label)(done, total)`` or ``Progress(label).fraction(f)`` reports progress.
+
+    ``detail`` is appended to the line (a campaign's rate and failures).
+    """
 
     def __init__(self, label: str, enabled: bool = True, min_interval: float = 0.1,
                  log_interval: float = LOG_INTERVAL, stream: TextIO | None = None) -> None:
@@ -32,7 +35,7 @@ class Progress:
         self.drawn = False
         self.finished = False
 
-    def __call__(self, done: int | float, total: int | float) -> None:
+    def __call__(self, done: int | float, total: int | float, detail: str = "") -> None:
         if not self.enabled or self.finished:
             return
         now = time.monotonic()
@@ -48,14 +51,15 @@ class Progress:
             width = 30
             filled = int(width * min(1.0, share))
             self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (width - filled)}] {count} "
-                              f"{100 * share:5.1f}% {elapsed:6.1f}s elapsed, {eta:6.1f}s left ")
+                              f"{100 * share:5.1f}% {elapsed:6.1f}s elapsed, {eta:6.1f}s left"
+                              + (f", {detail} " if detail else " "))
             self.drawn = True
             if complete:
                 self.stream.write("\n")
         else:
             stamp = time.strftime("%Y-%m-%d %H:%M:%S")
             self.stream.write(f"[{stamp}] {self.label}: {count + ' ' if count else ''}({100 * share:.1f}%), "
-                              f"{elapsed:.1f} s elapsed, {eta:.1f} s left\n")
+                              f"{elapsed:.1f} s elapsed, {eta:.1f} s left" + (f", {detail}" if detail else "") + "\n")
         if complete:
             self.finished = True
         self.stream.flush()

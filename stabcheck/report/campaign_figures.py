@@ -1,0 +1,121 @@
+"""Figures of a :class:`stabcheck.campaign.summary.CampaignSummary` (matplotlib, Agg backend).
+
+* ``margins.png``: per applicable check, the histogram of the relative margins over the
+  stored cases (symmetric-log axis: margins span decades), with 0 marked (left of it a
+  violation candidate);
+* ``breach_times.png``: the fraction of runs that have reached |p(s,t)| >= B by time t
+  (the empirical distribution of the breach time), with a histogram of the breach times;
+* ``map.png`` (gain-map campaigns): the certified verdict of every point (feasible or not)
+  and, per point, whether the simulated run breached the constraint, with its breach time.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from stabcheck.campaign.summary import CampaignSummary
+from stabcheck.campaign.tasks import REFUSED, slug
+from stabcheck.files import save_figure
+from stabcheck.validation.verdicts import NOT_APPLICABLE
+
+__all__ = ["plot_campaign", "FIGURES"]
+
+#: file names written by :func:`plot_campaign` (map.png for gain maps only)
+FIGURES = ("margins.png", "breach_times.png", "map.png")
+
+
+def _pyplot() -> Any:
+    import matplotlib  # deferred on purpose: the summary is usable without a plotting backend
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: Path, plt: Any) -> Path:
+    written = save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return written
+
+
+def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]:
+    """Write the figures of ``summary`` to ``directory``; returns the paths written."""
+    plt = _pyplot()
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    df = summary.table
+    ran = df[df["status"] != REFUSED] if not df.empty else df
+    st = summary.status
+    title = f"{st.kind} campaign {st.identity}, {st.stored} of {st.total} cases"
+    written: list[Path] = []
+
+    shown = [c for c in summary.checks if c.applicable]
+    ncol = 3
+    nrow = max(1, math.ceil(len(shown) / ncol))
+    fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.4 * nrow + 0.6), squeeze=False)
+    for ax in axes.flat[len(shown):]:
+        ax.axis("off")
+    for ax, c in zip(axes.flat, shown, strict=False):
+        s = slug(c.name)
+        sel = ran[ran[f"check.{s}.verdict"] != NOT_APPLICABLE]
+        rel = sel[f"check.{s}.relative_margin"].to_numpy(dtype=float)
+        rel = rel[np.isfinite(rel)]
+        if rel.size:
+            lim = max(1e-12, float(np.max(np.abs(rel))))
+            edges = np.concatenate([-np.geomspace(lim, 1e-6 * lim, 20), [0.0], np.geomspace(1e-6 * lim, lim, 20)])
+            edges = np.unique(edges)
+            ax.hist(rel, bins=edges, color="tab:blue")
+            ax.set_xscale("symlog", linthresh=1e-6 * lim)
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_title(f"{c.name}: {c.holds} hold, {c.candidates} cand.", fontsize=8)
+        ax.tick_params(labelsize=7)
+    fig.suptitle(f"relative margins (< 0: violation candidate), {title}", fontsize=9)
+    written.append(_save(fig, out / FIGURES[0], plt))
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))
+    t_end = float(st.spec.get("simulation", {}).get("t_end", 20.0))
+    times = np.sort(ran["breach_time"].to_numpy(dtype=float)) if not ran.empty else np.zeros(0)
+    times = times[np.isfinite(times)]
+    runs = max(1, len(ran))
+    if times.size:
+        ax1.step(np.concatenate([[0.0], times, [t_end]]),
+                 np.concatenate([[0.0], np.arange(1, times.size + 1) / runs, [times.size / runs]]), where="post")
+        ax2.hist(times, bins=min(50, max(5, times.size // 5)), color="tab:red")
+    else:
+        ax1.text(0.5, 0.5, "no run reached |p(s,t)| = B", ha="center", va="center", transform=ax1.transAxes)
+    ax1.set_xlim(0.0, t_end)
+    ax1.set_ylim(0.0, 1.0)
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("fraction of runs breached by t")
+    ax2.set_xlabel("breach time [s]")
+    ax2.set_ylabel("runs")
+    fig.suptitle(f"first time |p(s,t)| >= B, {summary.breach.breached} of {len(ran)} runs; {title}", fontsize=9)
+    written.append(_save(fig, out / FIGURES[1], plt))
+
+    if st.kind == "gain-map" and not df.empty:
+        m = st.spec["map"]
+        x, y = f"param.{m['x']}", (f"param.{m['y']}" if m.get("y") else None)
+        fig, ax = plt.subplots(figsize=(7, 5))
+        yy = df[y] if y else np.zeros(len(df))
+        feas = df["feasible"].to_numpy(dtype=bool)
+        breached = np.isfinite(df["breach_time"].to_numpy(dtype=float))
+        ax.scatter(df[x][feas], yy[feas], marker="s", s=120, facecolors="none", edgecolors="tab:green",
+                   label="conditions feasible (certified)")
+        ax.scatter(df[x][~feas], yy[~feas], marker="s", s=120, facecolors="none", edgecolors="tab:gray",
+                   label="conditions infeasible (certified)")
+        sc = ax.scatter(df[x][breached], yy[breached], c=df["breach_time"][breached], cmap="viridis", s=30,
+                        label="run breached |p(s,t)| = B (colour: time)")
+        ax.scatter(df[x][~breached], yy[~breached], marker="+", color="k", s=30, label="no breach")
+        if breached.any():
+            fig.colorbar(sc, ax=ax, label="breach time [s]")
+        ax.set_xlabel(m["x"])
+        ax.set_ylabel(m["y"] if y else "")
+        ax.legend(fontsize=7)
+        ax.set_title(title, fontsize=9)
+        written.append(_save(fig, out / FIGURES[2], plt))
+    return written
