@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import os
 import time
+import uuid
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -180,13 +181,14 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
             shared = c.scatter(work, broadcast=True, hash=False)
             start = time.monotonic()  # the rate counts computing, not the cluster's start
             pending = iter(batches(todo, spec.batch))
+            run_token = uuid.uuid4().hex[:8]  # keys unique per run: a key cancelled by an interrupted run is not reused
             window = IN_FLIGHT_PER_WORKER * _threads(c)
             flight: dict[Any, list[int]] = {}
             queue = as_completed()
 
             def submit(n: int) -> None:
                 for chunk in pending:
-                    fut = c.submit(task, shared, chunk, key=f"stabcheck-{work.identity}-{chunk[0]}-{chunk[-1]}",
+                    fut = c.submit(task, shared, chunk, key=f"stabcheck-{work.identity}-{run_token}-{chunk[0]}-{chunk[-1]}",
                                    pure=False)
                     flight[fut] = chunk
                     queue.add(fut)
@@ -203,8 +205,9 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
                         computed += len(chunk)
                     else:
                         failed += 1
-                        exc = fut.exception()
-                        text = f"cases {chunk[0]}-{chunk[-1]}: {type(exc).__name__}: {exc}"
+                        exc = fut.exception() if fut.status == "error" else None
+                        text = f"cases {chunk[0]}-{chunk[-1]}: " + (
+                            f"{type(exc).__name__}: {exc}" if exc is not None else f"the task was {fut.status}")
                         errors.append(text)
                         store.write_failure(chunk, text)
                     fut.release()

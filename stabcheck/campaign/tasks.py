@@ -108,9 +108,9 @@ class Work:
         return self.spec.kind
 
 
-def prepare(spec: CampaignSpec) -> Work:
-    """Resolve the design and, for kinds with one design, the auxiliary point (``choose_point``)."""
-    design = spec.resolved_design()
+def prepare(spec: CampaignSpec, design: Design | None = None) -> Work:
+    """Resolve the design (unless given) and, for kinds with one design, the auxiliary point (``choose_point``)."""
+    design = spec.resolved_design() if design is None else design
     choice = None
     if spec.kind in ("validation", "falsification"):
         choice = choose_point(design, resolve_conditions(spec.design.mode), None, spec.design.objective)
@@ -232,7 +232,8 @@ def frame(kind: str, rows: list[dict[str, Any]]) -> pd.DataFrame:
         elif dtype == "bool":
             df[name] = df[name].astype("boolean").fillna(False).astype("bool")
         else:
-            df[name] = df[name].fillna("").astype(str)
+            col = df[name].astype(object)
+            df[name] = col.where(col.notna(), "").astype(str)
     for name in df.columns:
         if name.startswith("param."):
             df[name] = df[name].astype("float64")

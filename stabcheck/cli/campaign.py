@@ -127,8 +127,9 @@ def _run(args: argparse.Namespace) -> int:
         if args.batch < 1:
             raise SpecError(f"--batch must be a positive integer, got {args.batch}")
         spec = replace(spec, batch=args.batch)
-    work = prepare(spec)
-    store = Store.open(args.store, spec, work.design)
+    design = spec.resolved_design()
+    store = Store.open(args.store, spec, design)  # a mismatched store is refused before any work
+    work = prepare(spec, design)
     bar = Progress("campaign", enabled=not args.quiet)
     todo = int(store.missing().size)
 
