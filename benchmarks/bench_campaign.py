@@ -1,0 +1,112 @@
+"""Campaign throughput: cases per second in-process, on one worker, on every local worker; the engine's overhead.
+
+    python benchmarks/bench_campaign.py                      # 20 s runs, 32 cases per configuration
+    python benchmarks/bench_campaign.py --t-end 2 --cases 64
+
+Every number is measured in this run, on this machine, so the ratios compare like with like:
+
+* in-process: :func:`stabcheck.campaign.tasks.run_batch` called directly on batches of
+  ``--batch`` cases (validate_many: one ensemble per batch), after one warm-up batch;
+* 1 worker, N workers: :func:`stabcheck.campaign.engine.run_campaign` on a LocalCluster of
+  that many processes into a fresh store, timed from the first submission to the last
+  stored batch (cluster start and kernel warm-up excluded, as in a long campaign);
+* the engine's per-case overhead: 1/rate(1 worker) - 1/rate(in-process) with the same
+  runs, and the same with runs of 10 time steps, where nearly all of a case is overhead;
+* the simulation's share: simulate_cases alone on the same cases (CPU time per trajectory),
+  against run_batch (simulation + every check).
+
+The load average is printed before and after: on a shared machine the absolute rates move
+with the other load, the ratios much less.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from stabcheck.campaign.engine import local_cluster, run_campaign
+from stabcheck.campaign.spec import parse_spec
+from stabcheck.campaign.store import Store
+from stabcheck.campaign.tasks import prepare, run_batch
+from stabcheck.campaign.cases import drawn_cases
+from stabcheck.validation.simulation import simulate_cases
+
+
+def _spec(t_end: float, cases: int, batch: int, dt: float, dz: float):  # type: ignore[no-untyped-def]
+    return parse_spec({"kind": "validation", "batch": batch, "design": {"gains": "paper", "mode": "sharpened"},
+                       "draw": {"count": cases, "seed": 0}, "simulation": {"t_end": t_end, "dt": dt, "dz": dz}})
+
+
+def in_process(spec, work) -> float:  # type: ignore[no-untyped-def]
+    """Cases per second of run_batch called in this process."""
+    run_batch(work, [0])  # warm-up: kernels loaded
+    start = time.perf_counter()
+    for first in range(0, spec.count, spec.batch):
+        run_batch(work, list(range(first, min(spec.count, first + spec.batch))))
+    return spec.count / (time.perf_counter() - start)
+
+
+def simulation_only(spec, work) -> float:  # type: ignore[no-untyped-def]
+    """CPU seconds per trajectory of simulate_cases alone (the same cases, the same ensembles)."""
+    start = time.process_time()
+    for first in range(0, spec.count, spec.batch):
+        simulate_cases(work.design, drawn_cases(spec, range(first, min(spec.count, first + spec.batch))),
+                       spec.simulation)
+    return (time.process_time() - start) / spec.count
+
+
+def on_cluster(spec, work, workers: int) -> float:  # type: ignore[no-untyped-def]
+    """Cases per second of run_campaign on a LocalCluster of ``workers`` processes (start excluded)."""
+    folder = Path(tempfile.mkdtemp(prefix="bench-campaign-"))
+    try:
+        from distributed import Client
+
+        with local_cluster(workers) as cluster, Client(cluster) as client:
+            store = Store.open(folder / "store", spec, work.design)
+            report = run_campaign(spec, store, client=client, work=work)
+        assert report.complete, report
+        return report.rate
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--t-end", type=float, default=20.0, help="horizon of each run [s] (default 20)")
+    parser.add_argument("--cases", type=int, default=32, help="cases per configuration (default 32)")
+    parser.add_argument("--batch", type=int, default=8, help="cases per task (default 8)")
+    parser.add_argument("--dt", type=float, default=1e-4)
+    parser.add_argument("--dz", type=float, default=0.05)
+    args = parser.parse_args()
+    cores = max(1, len(os.sched_getaffinity(0)))
+    print(f"load average before: {os.getloadavg()[0]:.2f} on {cores} cores")
+    spec = _spec(args.t_end, args.cases, args.batch, args.dt, args.dz)
+    work = prepare(spec)
+    rate0 = in_process(spec, work)
+    cpu_sim = simulation_only(spec, work)
+    print(f"runs of {args.t_end:g} s (dt {args.dt:g}, dz {args.dz:g}), {args.cases} cases, batches of {args.batch}")
+    print(f"  in-process          {rate0:8.3f} cases/s   ({1e3 / rate0:8.1f} ms per case: simulation + checks)")
+    print(f"  simulation alone    {1 / cpu_sim:8.3f} traj/s    ({1e3 * cpu_sim:8.1f} ms CPU per trajectory, "
+          f"{100 * cpu_sim * rate0:.0f} % of a case)")
+    rate1 = on_cluster(spec, work, 1)
+    print(f"  1 worker            {rate1:8.3f} cases/s   (ratio to in-process {rate1 / rate0:.3f})")
+    rates = {1: rate1}
+    if cores > 1:
+        rates[cores] = on_cluster(spec, work, cores)
+        print(f"  {cores} workers           {rates[cores]:8.3f} cases/s   (ratio to 1 worker {rates[cores] / rate1:.3f}, "
+              f"ideal {cores})")
+    print(f"  engine overhead     {1e3 * (1 / rate1 - 1 / rate0):8.2f} ms per case at these runs")
+    tiny = _spec(10 * args.dt, max(args.cases, 64), args.batch, args.dt, args.dz)
+    tiny_work = prepare(tiny, work.design)
+    t0, t1 = in_process(tiny, tiny_work), on_cluster(tiny, tiny_work, 1)
+    print(f"  runs of 10 steps:   in-process {t0:.1f} cases/s, 1 worker {t1:.1f} cases/s: engine overhead "
+          f"{1e3 * (1 / t1 - 1 / t0):.2f} ms per case ({1e3 * (1 / t1 - 1 / t0) * args.batch:.1f} ms per task)")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
