@@ -1,8 +1,8 @@
 """Figures of a :class:`stabcheck.campaign.summary.CampaignSummary` (matplotlib, Agg backend).
 
 * ``margins.png``: per applicable check, the histogram of the relative margins over the
-  stored cases (symmetric-log axis: margins span decades), with 0 marked (left of it a
-  violation candidate);
+  stored cases, clipped to [-1, 1] (the outermost bins hold everything beyond), with 0
+  marked (left of it the inequality fails on the unrefined run);
 * ``breach_times.png``: the fraction of runs that have reached |p(s,t)| >= B by time t
   (the empirical distribution of the breach time), with a histogram of the breach times;
 * ``map.png`` (gain-map campaigns): the certified verdict of every point (feasible or not)
@@ -66,15 +66,12 @@ def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]
         rel = sel[f"check.{s}.relative_margin"].to_numpy(dtype=float)
         rel = rel[np.isfinite(rel)]
         if rel.size:
-            lim = max(1e-12, float(np.max(np.abs(rel))))
-            edges = np.concatenate([-np.geomspace(lim, 1e-6 * lim, 20), [0.0], np.geomspace(1e-6 * lim, lim, 20)])
-            edges = np.unique(edges)
-            ax.hist(rel, bins=edges, color="tab:blue")
-            ax.set_xscale("symlog", linthresh=1e-6 * lim)
+            ax.hist(np.clip(rel, -1.0, 1.0), bins=np.linspace(-1.0, 1.0, 41), color="tab:blue")
+        ax.set_xlim(-1.0, 1.0)
         ax.axvline(0.0, color="k", lw=0.8)
         ax.set_title(f"{c.name}: {c.holds} hold, {c.candidates} cand.", fontsize=8)
         ax.tick_params(labelsize=7)
-    fig.suptitle(f"relative margins (< 0: violation candidate), {title}", fontsize=9)
+    fig.suptitle(f"relative margins, clipped to [-1, 1] (< 0: below the inequality), {title}", fontsize=9)
     written.append(_save(fig, out / FIGURES[0], plt))
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))

@@ -113,3 +113,16 @@ def test_the_recorded_spec_parses_back_to_itself(seed: int, count: int, t_end: f
 
 def test_tiny_spec_is_valid() -> None:
     assert tiny_spec().count == TINY["draw"]["count"]  # type: ignore[index]
+
+
+EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "docs" / "campaigns").glob("*.toml"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
+def test_the_documented_example_specs_parse(path: Path) -> None:
+    spec = load_spec(path)
+    assert path.stem.endswith(spec.kind) and spec.count >= 64
+
+
+def test_every_kind_has_a_documented_example() -> None:
+    assert {load_spec(p).kind for p in EXAMPLES} == {"validation", "perturbation", "gain-map", "falsification"}
