@@ -16,8 +16,8 @@ the store by the client, at once.  What can be lost:
 The cluster: a ``LocalCluster`` of worker processes (one thread each: the simulator's
 kernel is compiled, the GIL is not the limit, and processes keep one case's failure from
 another's memory) sized to the machine by default, or an existing scheduler at an
-address (``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes).  The
-:class:`_Warm` worker plugin loads the compiled kernels once per worker, when it joins
+address (``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes).  A worker
+plugin (:func:`_warm_plugin`) loads the compiled kernels once per worker, when it joins
 (numba's on-disk cache makes that a load, not a compilation), not once per task; the
 shared :class:`~stabcheck.campaign.tasks.Work` is sent to every worker once.
 """
@@ -30,10 +30,9 @@ import uuid
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from distributed import Client, LocalCluster, WorkerPlugin, as_completed
 
 from stabcheck.campaign.spec import CampaignSpec
 from stabcheck.campaign.store import Store
@@ -41,6 +40,9 @@ from stabcheck.campaign.tasks import Work, prepare, run_batch
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design
 from stabcheck.validation.cases import paper_case
 from stabcheck.validation.simulation import RunSettings, simulate_cases
+
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
 
 __all__ = ["RunReport", "Tick", "run_campaign", "batches", "local_cluster", "IN_FLIGHT_PER_WORKER"]
 
@@ -114,17 +116,27 @@ def warm_kernels() -> None:
     simulate_cases(design, [paper_case()], RunSettings(t_end=2e-3, dt=1e-4, dz=0.25, store_every=1))
 
 
-class _Warm(WorkerPlugin):
-    """Loads the compiled kernels once on every worker that joins (also one that replaces a killed one)."""
+#: the name the warm-up plugin is registered under (registering again replaces it)
+WARM_PLUGIN = "stabcheck-warm-kernels"
 
-    name = "stabcheck-warm-kernels"
 
-    def setup(self, worker: Any) -> None:
-        warm_kernels()
+def _warm_plugin() -> Any:
+    """A worker plugin that loads the compiled kernels on every worker that joins (also a replacement)."""
+    from distributed import WorkerPlugin  # deferred on purpose: every command imports the CLI, few use Dask
+
+    class WarmKernels(WorkerPlugin):
+        name = WARM_PLUGIN
+
+        def setup(self, worker: Any) -> None:
+            warm_kernels()
+
+    return WarmKernels()
 
 
 def local_cluster(workers: int | None = None) -> LocalCluster:
     """A LocalCluster of ``workers`` processes (default: the usable cores), one thread each."""
+    from distributed import LocalCluster  # deferred on purpose (see _warm_plugin)
+
     n = workers if workers is not None else max(1, len(os.sched_getaffinity(0)))
     return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                         silence_logs=40)
@@ -132,6 +144,8 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
 
 @contextmanager
 def _client(scheduler: str | None, workers: int | None, client: Client | None) -> Iterator[Client]:
+    from distributed import Client  # deferred on purpose (see _warm_plugin)
+
     if client is not None:
         yield client
         return
@@ -141,6 +155,12 @@ def _client(scheduler: str | None, workers: int | None, client: Client | None) -
         return
     with local_cluster(workers) as cluster, Client(cluster) as c:
         yield c
+
+
+def _as_completed() -> Any:
+    from distributed import as_completed  # deferred on purpose (see _warm_plugin)
+
+    return as_completed()
 
 
 def _threads(client: Client) -> int:
@@ -168,23 +188,26 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
     dashboard: str | None = None
     nworkers = 0
     store.lock()
+    run_number: int | None = None
     try:
         if todo.size == 0:
             return RunReport(total, already, 0, 0, (), 0.0, 0, None, work.identity,
                              ("every case was already stored",))
         with _client(scheduler, workers, client) as c:
-            c.register_plugin(_Warm(), name=_Warm.name)
+            c.register_plugin(_warm_plugin(), name=WARM_PLUGIN)
             dashboard = c.dashboard_link
             nworkers = len(c.nthreads())
             if info is not None:
                 info(f"Dask: {nworkers} workers, {_threads(c)} threads; dashboard {dashboard}")
+            run_number = store.record_run({"stored_before": already, "workers": nworkers,
+                                           "scheduler": scheduler or ("given client" if client else "local")})
             shared = c.scatter(work, broadcast=True, hash=False)
             start = time.monotonic()  # the rate counts computing, not the cluster's start
             pending = iter(batches(todo, spec.batch))
             run_token = uuid.uuid4().hex[:8]  # keys unique per run: a key cancelled by an interrupted run is not reused
             window = IN_FLIGHT_PER_WORKER * _threads(c)
             flight: dict[Any, list[int]] = {}
-            queue = as_completed()
+            queue = _as_completed()
 
             def submit(n: int) -> None:
                 for chunk in pending:
@@ -220,8 +243,12 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
         elapsed = time.monotonic() - start
         report = RunReport(total, already, computed, failed, tuple(errors), elapsed, nworkers, dashboard,
                            work.identity)
-        store.record_run({"started_after": already, "computed": computed, "failed_batches": failed,
-                          "elapsed_s": elapsed, "workers": nworkers, "complete": report.complete})
+        store.finish_run(run_number, {"computed": computed, "failed_batches": failed, "elapsed_s": elapsed,
+                                      "complete": report.complete, "end": "finished"})
         return report
+    except BaseException as exc:
+        if run_number is not None:
+            store.finish_run(run_number, {"end": f"{type(exc).__name__}", "computed": computed})
+        raise
     finally:
         store.unlock()

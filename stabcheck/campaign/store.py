@@ -208,9 +208,17 @@ class Store:
                                             "error": error, "time": _now()}, indent=2) + "\n")
         return path
 
-    def record_run(self, entry: dict[str, Any]) -> None:
-        """Append one run's summary to the manifest (who ran it, with which version, what it did)."""
-        self.manifest.setdefault("runs", []).append({"package_version": __version__, **entry})
+    def record_run(self, entry: dict[str, Any]) -> int:
+        """Append one run's record to the manifest (version, host, pid, start); returns its number."""
+        runs = self.manifest.setdefault("runs", [])
+        runs.append({"package_version": __version__, "host": socket.gethostname(), "pid": os.getpid(),
+                     "started": _now(), "finished": None, **entry})
+        self._write_manifest()
+        return len(runs) - 1
+
+    def finish_run(self, number: int, entry: dict[str, Any]) -> None:
+        """Complete run ``number``'s record (a run killed before this keeps ``finished: null``)."""
+        self.manifest["runs"][number].update({"finished": _now(), **entry})
         self._write_manifest()
 
     # --- reading --------------------------------------------------------------------------------

@@ -87,6 +87,9 @@ def test_resume_after_an_interrupted_run_gives_exactly_the_complete_set(tmp_path
     _assert_complete_and_equal(resumed, _in_process(spec, work))
     again = run_campaign(spec, resumed, client=client, work=work)
     assert again.computed == 0 and again.complete
+    runs = resumed.manifest["runs"]  # the interrupted run is on record, with how it ended
+    assert [r["end"] for r in runs] == ["KeyboardInterrupt", "finished"]
+    assert runs[1]["stored_before"] == partial.size and runs[1]["computed"] == spec.count - partial.size
 
 
 def kill_worker_once(marker: str, work: Work, indices: list[int]) -> pd.DataFrame:
