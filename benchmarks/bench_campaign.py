@@ -6,12 +6,14 @@
 Every number is measured in this run, on this machine, so the ratios compare like with like:
 
 * in-process: :func:`stabcheck.campaign.tasks.run_batch` called directly on batches of
-  ``--batch`` cases (validate_many: one ensemble per batch), after one warm-up batch;
+  ``--batch`` cases (validate_many: one ensemble per batch), after one warm-up batch, once
+  with the simulator's parallel kernel on one thread (the per-core baseline) and once on
+  every core (numba's default: what ``validate --examples`` does today);
 * 1 worker, N workers: :func:`stabcheck.campaign.engine.run_campaign` on a LocalCluster of
   that many processes into a fresh store, timed from the first submission to the last
   stored batch (cluster start and kernel warm-up excluded, as in a long campaign);
-* the engine's per-case overhead: 1/rate(1 worker) - 1/rate(in-process) with the same
-  runs, and the same with runs of 10 time steps, where nearly all of a case is overhead;
+* the engine's per-case overhead: 1/rate(1 worker) - 1/rate(in-process, 1 thread) with the
+  same runs, and the same with runs of 10 time steps, where nearly all of a case is overhead;
 * the simulation's share: simulate_cases alone on the same cases (CPU time per trajectory),
   against run_batch (simulation + every check).
 
@@ -27,6 +29,8 @@ import shutil
 import tempfile
 import time
 from pathlib import Path
+
+import numba
 
 from stabcheck.campaign.engine import local_cluster, run_campaign
 from stabcheck.campaign.spec import parse_spec
@@ -86,24 +90,30 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f} on {cores} cores")
     spec = _spec(args.t_end, args.cases, args.batch, args.dt, args.dz)
     work = prepare(spec)
+    all_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
     rate0 = in_process(spec, work)
     cpu_sim = simulation_only(spec, work)
+    numba.set_num_threads(all_threads)
+    rate_threads = in_process(spec, work)
     print(f"runs of {args.t_end:g} s (dt {args.dt:g}, dz {args.dz:g}), {args.cases} cases, batches of {args.batch}")
-    print(f"  in-process          {rate0:8.3f} cases/s   ({1e3 / rate0:8.1f} ms per case: simulation + checks)")
-    print(f"  simulation alone    {1 / cpu_sim:8.3f} traj/s    ({1e3 * cpu_sim:8.1f} ms CPU per trajectory, "
+    print(f"  in-process, 1 thread  {rate0:8.3f} cases/s   ({1e3 / rate0:8.1f} ms per case: simulation + checks)")
+    print(f"  in-process, {all_threads} threads {rate_threads:8.3f} cases/s   (ratio to 1 thread {rate_threads / rate0:.3f}: "
+          "numba threads over the ensemble, the checks serial)")
+    print(f"  simulation alone      {1 / cpu_sim:8.3f} traj/s    ({1e3 * cpu_sim:8.1f} ms CPU per trajectory, "
           f"{100 * cpu_sim * rate0:.0f} % of a case)")
     rate1 = on_cluster(spec, work, 1)
-    print(f"  1 worker            {rate1:8.3f} cases/s   (ratio to in-process {rate1 / rate0:.3f})")
-    rates = {1: rate1}
+    print(f"  1 worker              {rate1:8.3f} cases/s   (ratio to in-process 1 thread {rate1 / rate0:.3f})")
     if cores > 1:
-        rates[cores] = on_cluster(spec, work, cores)
-        print(f"  {cores} workers           {rates[cores]:8.3f} cases/s   (ratio to 1 worker {rates[cores] / rate1:.3f}, "
-              f"ideal {cores})")
-    print(f"  engine overhead     {1e3 * (1 / rate1 - 1 / rate0):8.2f} ms per case at these runs")
+        rate_n = on_cluster(spec, work, cores)
+        print(f"  {cores} workers             {rate_n:8.3f} cases/s   (ratio to 1 worker {rate_n / rate1:.3f}, ideal {cores}; "
+              f"to in-process {all_threads} threads {rate_n / rate_threads:.3f})")
+    print(f"  engine overhead       {1e3 * (1 / rate1 - 1 / rate0):8.2f} ms per case at these runs")
+    numba.set_num_threads(1)
     tiny = _spec(10 * args.dt, max(args.cases, 64), args.batch, args.dt, args.dz)
     tiny_work = prepare(tiny, work.design)
     t0, t1 = in_process(tiny, tiny_work), on_cluster(tiny, tiny_work, 1)
-    print(f"  runs of 10 steps:   in-process {t0:.1f} cases/s, 1 worker {t1:.1f} cases/s: engine overhead "
+    print(f"  runs of 10 steps:     in-process {t0:.1f} cases/s, 1 worker {t1:.1f} cases/s: engine overhead "
           f"{1e3 * (1 / t1 - 1 / t0):.2f} ms per case ({1e3 * (1 / t1 - 1 / t0) * args.batch:.1f} ms per task)")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

@@ -13,9 +13,10 @@ the store by the client, at once.  What can be lost:
   Every finished batch is already a file; the next ``campaign run`` on the store does the
   rest.
 
-The cluster: a ``LocalCluster`` of worker processes (one thread each: the simulator's
-kernel is compiled, the GIL is not the limit, and processes keep one case's failure from
-another's memory) sized to the machine by default, or an existing scheduler at an
+The cluster: a ``LocalCluster`` of worker processes (one thread each, and one thread of
+the simulator's parallel ensemble kernel each: ``NUMBA_NUM_THREADS=1``, since numba's
+default of every core in every process would oversubscribe the machine; processes keep
+one batch's memory from another's) sized to the machine by default, or an existing scheduler at an
 address (``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes).  A worker
 plugin (:func:`_warm_plugin`) loads the compiled kernels once per worker, when it joins
 (numba's on-disk cache makes that a load, not a compilation), not once per task; the
@@ -138,8 +139,10 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
     from distributed import LocalCluster  # deferred on purpose (see _warm_plugin)
 
     n = workers if workers is not None else max(1, len(os.sched_getaffinity(0)))
+    # one compiled-kernel thread per worker: numba's default (every core) in every worker process
+    # would oversubscribe the machine n-fold
     return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                        silence_logs=40)
+                        silence_logs=40, env={"NUMBA_NUM_THREADS": "1"})
 
 
 @contextmanager
@@ -161,6 +164,13 @@ def _as_completed() -> Any:
     from distributed import as_completed  # deferred on purpose (see _warm_plugin)
 
     return as_completed()
+
+
+def kernel_threads() -> int:
+    """The number of threads the simulator's parallel ensemble kernel uses in this process."""
+    import numba  # deferred on purpose: asked of the workers only
+
+    return int(numba.get_num_threads())
 
 
 def _threads(client: Client) -> int:
@@ -198,7 +208,9 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
             dashboard = c.dashboard_link
             nworkers = len(c.nthreads())
             if info is not None:
-                info(f"Dask: {nworkers} workers, {_threads(c)} threads; dashboard {dashboard}")
+                kernel = sorted(set(c.run(kernel_threads).values()))
+                info(f"Dask: {nworkers} workers, {_threads(c)} threads, {'/'.join(map(str, kernel))} kernel "
+                     f"thread(s) per worker (NUMBA_NUM_THREADS); dashboard {dashboard}")
             run_number = store.record_run({"stored_before": already, "workers": nworkers,
                                            "scheduler": scheduler or ("given client" if client else "local")})
             shared = c.scatter(work, broadcast=True, hash=False)
