@@ -13,10 +13,10 @@ the store by the client, at once.  What can be lost:
   Every finished batch is already a file; the next ``campaign run`` on the store does the
   rest.
 
-The cluster: a ``LocalCluster`` of worker processes (one thread each, and one thread of
-the simulator's parallel ensemble kernel each: ``NUMBA_NUM_THREADS=1``, since numba's
-default of every core in every process would oversubscribe the machine; processes keep
-one batch's memory from another's) sized to the machine by default, or an existing scheduler at an
+The cluster: a ``LocalCluster`` of worker processes (one thread each, and the environment
+of :data:`WORKER_ENVIRONMENT`: one thread of the simulator's parallel kernel, and glibc's
+mmap threshold that Dask's memory trimming would freeze; processes keep one batch's
+memory from another's) sized to the machine by default, or an existing scheduler at an
 address (``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes).  A worker
 plugin (:func:`_warm_plugin`) loads the compiled kernels once per worker, when it joins
 (numba's on-disk cache makes that a load, not a compilation), not once per task; the
@@ -45,7 +45,8 @@ from stabcheck.validation.simulation import RunSettings, simulate_cases
 if TYPE_CHECKING:
     from distributed import Client, LocalCluster
 
-__all__ = ["RunReport", "Tick", "run_campaign", "batches", "local_cluster", "IN_FLIGHT_PER_WORKER"]
+__all__ = ["RunReport", "Tick", "run_campaign", "batches", "local_cluster", "IN_FLIGHT_PER_WORKER",
+           "WORKER_ENVIRONMENT", "kernel_threads", "warm_kernels"]
 
 #: batches queued per worker thread (enough that no worker idles between two results)
 IN_FLIGHT_PER_WORKER = 3
@@ -134,15 +135,29 @@ def _warm_plugin() -> Any:
     return WarmKernels()
 
 
+#: environment of every local worker process, set before it starts (Dask's pre-spawn environment)
+WORKER_ENVIRONMENT = {
+    # one thread of the simulator's parallel ensemble kernel per worker process: numba's default
+    # (every core) in every process oversubscribes the machine (measured: 2 workers on 2 cores
+    # were 0.73x one worker)
+    "NUMBA_NUM_THREADS": 1,
+    # Dask sets MALLOC_TRIM_THRESHOLD_, which freezes glibc's mmap threshold at 128 KiB: every
+    # large numpy temporary of the checks is then a fresh mmap (measured: +50 % CPU per case);
+    # a 32 MiB threshold gives the speed of a plain process back
+    "MALLOC_MMAP_THRESHOLD_": 32 * 2 ** 20,
+}
+
+
 def local_cluster(workers: int | None = None) -> LocalCluster:
     """A LocalCluster of ``workers`` processes (default: the usable cores), one thread each."""
-    from distributed import LocalCluster  # deferred on purpose (see _warm_plugin)
+    import dask  # deferred on purpose (see _warm_plugin)
+    from distributed import LocalCluster
 
     n = workers if workers is not None else max(1, len(os.sched_getaffinity(0)))
-    # one compiled-kernel thread per worker: numba's default (every core) in every worker process
-    # would oversubscribe the machine n-fold
-    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                        silence_logs=40, env={"NUMBA_NUM_THREADS": "1"})
+    environ = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_ENVIRONMENT.items()}
+    with dask.config.set(environ):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                            silence_logs=40)
 
 
 @contextmanager
