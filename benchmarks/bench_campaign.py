@@ -45,13 +45,13 @@ def _spec(t_end: float, cases: int, batch: int, dt: float, dz: float):  # type: 
                        "draw": {"count": cases, "seed": 0}, "simulation": {"t_end": t_end, "dt": dt, "dz": dz}})
 
 
-def in_process(spec, work) -> float:  # type: ignore[no-untyped-def]
-    """Cases per second of run_batch called in this process."""
+def in_process(spec, work) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """Cases per second of run_batch called in this process, and its CPU seconds per case."""
     run_batch(work, [0])  # warm-up: kernels loaded
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for first in range(0, spec.count, spec.batch):
         run_batch(work, list(range(first, min(spec.count, first + spec.batch))))
-    return spec.count / (time.perf_counter() - start)
+    return spec.count / (time.perf_counter() - start), (time.process_time() - cpu) / spec.count
 
 
 def simulation_only(spec, work) -> float:  # type: ignore[no-untyped-def]
@@ -63,8 +63,9 @@ def simulation_only(spec, work) -> float:  # type: ignore[no-untyped-def]
     return (time.process_time() - start) / spec.count
 
 
-def on_cluster(spec, work, workers: int) -> float:  # type: ignore[no-untyped-def]
-    """Cases per second of run_campaign on a LocalCluster of ``workers`` processes (start excluded)."""
+def on_cluster(spec, work, workers: int) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    """Cases per second of run_campaign on a LocalCluster of ``workers`` processes (start excluded),
+    and the workers' mean CPU seconds per case."""
     folder = Path(tempfile.mkdtemp(prefix="bench-campaign-"))
     try:
         from distributed import Client
@@ -73,7 +74,7 @@ def on_cluster(spec, work, workers: int) -> float:  # type: ignore[no-untyped-de
             store = Store.open(folder / "store", spec, work.design)
             report = run_campaign(spec, store, client=client, work=work)
         assert report.complete, report
-        return report.rate
+        return report.rate, float(store.table()["cpu_seconds"].mean())
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
@@ -92,27 +93,29 @@ def main() -> None:
     work = prepare(spec)
     all_threads = numba.get_num_threads()
     numba.set_num_threads(1)
-    rate0 = in_process(spec, work)
+    rate0, cpu0 = in_process(spec, work)
     cpu_sim = simulation_only(spec, work)
     numba.set_num_threads(all_threads)
-    rate_threads = in_process(spec, work)
+    rate_threads, _ = in_process(spec, work)
     print(f"runs of {args.t_end:g} s (dt {args.dt:g}, dz {args.dz:g}), {args.cases} cases, batches of {args.batch}")
-    print(f"  in-process, 1 thread  {rate0:8.3f} cases/s   ({1e3 / rate0:8.1f} ms per case: simulation + checks)")
-    print(f"  in-process, {all_threads} threads {rate_threads:8.3f} cases/s   (ratio to 1 thread {rate_threads / rate0:.3f}: "
-          "numba threads over the ensemble, the checks serial)")
-    print(f"  simulation alone      {1 / cpu_sim:8.3f} traj/s    ({1e3 * cpu_sim:8.1f} ms CPU per trajectory, "
-          f"{100 * cpu_sim * rate0:.0f} % of a case)")
-    rate1 = on_cluster(spec, work, 1)
-    print(f"  1 worker              {rate1:8.3f} cases/s   (ratio to in-process 1 thread {rate1 / rate0:.3f})")
+    print("                         rate         CPU per case (process time: what the load does not change)")
+    print(f"  in-process, 1 thread  {rate0:7.3f} cases/s  {1e3 * cpu0:7.1f} ms (simulation + checks)")
+    print(f"  in-process, {all_threads} threads {rate_threads:7.3f} cases/s  (ratio to 1 thread {rate_threads / rate0:.3f}: numba "
+          "threads over the ensemble, the checks serial)")
+    print(f"  simulation alone      {1 / cpu_sim:7.3f} traj/s   {1e3 * cpu_sim:7.1f} ms per trajectory "
+          f"({100 * cpu_sim / cpu0:.0f} % of a case)")
+    rate1, cpu1 = on_cluster(spec, work, 1)
+    print(f"  1 worker              {rate1:7.3f} cases/s  {1e3 * cpu1:7.1f} ms (rate ratio to in-process 1 thread "
+          f"{rate1 / rate0:.3f}, CPU ratio {cpu1 / cpu0:.3f})")
     if cores > 1:
-        rate_n = on_cluster(spec, work, cores)
-        print(f"  {cores} workers             {rate_n:8.3f} cases/s   (ratio to 1 worker {rate_n / rate1:.3f}, ideal {cores}; "
-              f"to in-process {all_threads} threads {rate_n / rate_threads:.3f})")
-    print(f"  engine overhead       {1e3 * (1 / rate1 - 1 / rate0):8.2f} ms per case at these runs")
+        rate_n, cpu_n = on_cluster(spec, work, cores)
+        print(f"  {cores} workers             {rate_n:7.3f} cases/s  {1e3 * cpu_n:7.1f} ms (rate ratio to 1 worker "
+              f"{rate_n / rate1:.3f}, ideal {cores}; CPU ratio {cpu_n / cpu1:.3f}, ideal 1)")
+    print(f"  engine overhead       {1e3 * (1 / rate1 - 1 / rate0):7.2f} ms wall per case at these runs")
     numba.set_num_threads(1)
     tiny = _spec(10 * args.dt, max(args.cases, 64), args.batch, args.dt, args.dz)
     tiny_work = prepare(tiny, work.design)
-    t0, t1 = in_process(tiny, tiny_work), on_cluster(tiny, tiny_work, 1)
+    (t0, _), (t1, _) = in_process(tiny, tiny_work), on_cluster(tiny, tiny_work, 1)
     print(f"  runs of 10 steps:     in-process {t0:.1f} cases/s, 1 worker {t1:.1f} cases/s: engine overhead "
           f"{1e3 * (1 / t1 - 1 / t0):.2f} ms per case ({1e3 * (1 / t1 - 1 / t0) * args.batch:.1f} ms per task)")
     print(f"load average after: {os.getloadavg()[0]:.2f}")

@@ -10,8 +10,9 @@ is; :func:`summarise` reads the whole table and returns a :class:`CampaignSummar
   relative margin with its case, and the 1 %, 5 %, 50 % quantiles of the relative margin;
 * ``breach``: how many runs reached |p(s,t)| >= B and the quantiles of the breach time
   (the first stored instant at the constraint), with the fraction breached by t_end;
-* ``cpu_seconds_per_case``: the mean of the rows' ``seconds`` (the batch wall time over its
-  size, on the worker), the number a campaign's cost is extrapolated from.
+* ``cpu_seconds_per_case``: the mean of the rows' ``cpu_seconds`` (the batch's process CPU
+  time over its size, on the worker), the number a campaign's cost is extrapolated from;
+  ``wall_seconds_per_case`` the same for the wall time (which includes the machine's load).
 
 Nothing here plots or prints: :mod:`stabcheck.report.campaign_figures` draws the
 distributions, :mod:`stabcheck.cli.campaign` renders the tables.
@@ -128,12 +129,14 @@ class CampaignSummary:
     breach: BreachSummary
     cpu_seconds_per_case: float | None
     extra: dict[str, Any]
+    wall_seconds_per_case: float | None = None
     table: pd.DataFrame = field(repr=False, default_factory=pd.DataFrame)
 
     def to_dict(self) -> dict[str, Any]:
         return {"status": self.status.to_dict(), "statuses": dict(self.statuses),
                 "stop_reasons": dict(self.stop_reasons), "checks": [c.to_dict() for c in self.checks],
                 "breach": self.breach.to_dict(), "cpu_seconds_per_case": self.cpu_seconds_per_case,
+                "wall_seconds_per_case": self.wall_seconds_per_case,
                 **self.extra}
 
 
@@ -184,7 +187,7 @@ def summarise(store: Store) -> CampaignSummary:
     status = store_status(store)
     df = store.table()
     if df.empty:
-        return CampaignSummary(status, {}, {}, (), BreachSummary(0, 0, None, None, None), None, {}, df)
+        return CampaignSummary(status, {}, {}, (), BreachSummary(0, 0, None, None, None), None, {}, table=df)
     df = df[df["case_index"] < status.total].reset_index(drop=True)
     ran = df[df["status"] != REFUSED]
     breach_t = ran["breach_time"].to_numpy(dtype=float)
@@ -194,8 +197,10 @@ def summarise(store: Store) -> CampaignSummary:
                            _num(np.median(breach_t)) if breach_t.size else None,
                            _num(breach_t.max()) if breach_t.size else None)
     seconds = df["seconds"].to_numpy(dtype=float)
+    cpu = df["cpu_seconds"].to_numpy(dtype=float) if "cpu_seconds" in df else np.zeros(0)
     return CampaignSummary(
         status, {str(k): int(v) for k, v in df["status"].value_counts().sort_index().items()},
         {str(k): int(v) for k, v in ran["stop_reason"].value_counts().sort_index().items()},
         tuple(_check_counts(df, n) for n in CHECK_NAMES), breach,
-        float(seconds.mean()) if seconds.size else None, _extra(status.kind, df, status.spec), df)
+        float(cpu.mean()) if cpu.size else None, _extra(status.kind, df, status.spec),
+        wall_seconds_per_case=float(seconds.mean()) if seconds.size else None, table=df)

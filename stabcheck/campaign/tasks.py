@@ -13,7 +13,9 @@ Rows (one per case; the columns of :func:`columns`, the same for every batch of 
   refused), ``error`` (the simulator's refusal, "" otherwise), ``stop_reason``,
   ``stop_time`` [s], ``breach_time`` [s] (the first stored instant with |p(s,t)| >= B:
   the stop time of a run stopped by ``left_barrier_domain``, NaN otherwise),
-  ``constants_valid``, ``seconds`` (the batch's wall time over its size), ``worker``;
+  ``constants_valid``, ``seconds`` and ``cpu_seconds`` (the batch's wall and process CPU
+  time over its size: on a shared machine the CPU time is the cost, the wall time the
+  load), ``worker``;
 * per check of :data:`~stabcheck.validation.checks.CHECK_NAMES` (:func:`slug` gives the
   column stem): ``check.<slug>.verdict``, ``.candidate`` (a violation beyond the error
   estimate on this unrefined run), ``.margin``, ``.relative_margin``,
@@ -89,7 +91,7 @@ def columns(kind: str) -> dict[str, str]:
         cols.update({f"v.{n}": "float" for n in VECTOR_NAMES})
     for name in CHECK_NAMES:
         cols.update({f"check.{slug(name)}.{k}": t for k, t in CHECK_FIELDS.items()})
-    cols.update({"seconds": "float", "worker": "str"})
+    cols.update({"seconds": "float", "cpu_seconds": "float", "worker": "str"})
     return cols
 
 
@@ -242,7 +244,7 @@ def frame(kind: str, rows: list[dict[str, Any]]) -> pd.DataFrame:
 
 def run_batch(work: Work, indices: Sequence[int]) -> pd.DataFrame:
     """The rows of the cases ``indices`` (module docstring), as a table ready for the store."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     if work.kind == "validation":
         rows = _validation_rows(work, indices)
     elif work.kind in ("perturbation", "gain-map"):
@@ -250,8 +252,9 @@ def run_batch(work: Work, indices: Sequence[int]) -> pd.DataFrame:
     else:
         rows = _falsification_rows(work, indices)
     seconds = (time.perf_counter() - start) / max(1, len(indices))
+    cpu_seconds = (time.process_time() - cpu) / max(1, len(indices))
     worker = f"{socket.gethostname()}:{os.getpid()}"
     for i, row in zip(indices, rows, strict=True):
         row.update({"case_index": int(i), "case_id": case_id(work.identity, int(i)), "seconds": seconds,
-                    "worker": worker})
+                    "cpu_seconds": cpu_seconds, "worker": worker})
     return frame(work.kind, rows)

@@ -205,8 +205,9 @@ def render_summary(summary: CampaignSummary) -> str:
     b = summary.breach
     lines.append(f"constraint breached (|p(s,t)| >= B): {b.breached} of {b.runs} runs ({100 * b.fraction:.1f} %); "
                  f"breach time min {_fmt(b.earliest)} s, median {_fmt(b.median)} s, max {_fmt(b.latest)} s")
-    if summary.cpu_seconds_per_case is not None:
-        lines.append(f"worker time per case: {summary.cpu_seconds_per_case * 1e3:.1f} ms")
+    if summary.wall_seconds_per_case is not None:
+        lines.append(f"worker time per case: {_fmt(None if summary.cpu_seconds_per_case is None else summary.cpu_seconds_per_case * 1e3)} "
+                     f"ms CPU, {summary.wall_seconds_per_case * 1e3:.1f} ms wall")
     lines.append("")
     lines.append(f"{'check':<13} {'applic.':>7} {'holds':>6} {'undec.':>6} {'cand.':>6} {'min rel.':>10} "
                  f"{'q1%':>10} {'q5%':>10} {'median':>10}  worst case")
