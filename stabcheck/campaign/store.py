@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import pyarrow.parquet as pq
 
 from stabcheck import __version__
 from stabcheck.campaign.spec import CampaignSpec, SpecError, parse_spec
@@ -82,6 +81,12 @@ def differences(a: Any, b: Any, prefix: str = "") -> list[str]:
 
 def _now() -> str:
     return _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _publish(path: Path) -> Path:
+    """Readable by the group and others, like any file written without a temporary name (mkstemp makes 0600)."""
+    path.chmod(0o644)
+    return path
 
 
 def _alive(pid: int) -> bool:
@@ -161,7 +166,7 @@ class Store:
             raise StoreError(f"{str(self.path)!r}: the manifest's spec does not parse: {exc}") from None
 
     def _write_manifest(self) -> None:
-        atomic_write_text(self.path / MANIFEST, json.dumps(self.manifest, indent=2, sort_keys=True) + "\n")
+        _publish(atomic_write_text(self.path / MANIFEST, json.dumps(self.manifest, indent=2, sort_keys=True) + "\n"))
 
     # --- the lock -----------------------------------------------------------------------------
     def lock(self) -> None:
@@ -193,10 +198,13 @@ class Store:
 
     # --- writing --------------------------------------------------------------------------------
     def write_batch(self, table: pd.DataFrame) -> Path:
-        """Write one finished batch atomically; returns its file."""
+        """Write one finished batch (consecutive case indices) atomically; returns its file."""
         idx = table["case_index"].to_numpy()
-        path = self.path / BATCHES / f"{batch_name(int(idx.min()), int(idx.max()))}.parquet"
-        atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False))
+        first, last = int(idx.min()), int(idx.max())
+        if not np.array_equal(np.sort(idx), np.arange(first, last + 1)):
+            raise StoreError(f"a batch holds consecutive case indices once each, got {sorted(idx.tolist())[:10]}")
+        path = self.path / BATCHES / f"{batch_name(first, last)}.parquet"
+        _publish(atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False)))
         failure = self.path / FAILURES / f"{path.stem}.json"
         failure.unlink(missing_ok=True)
         return path
@@ -204,8 +212,8 @@ class Store:
     def write_failure(self, indices: list[int], error: str) -> Path:
         """Record a batch whose task raised (it stays to do: the next run computes it again)."""
         path = self.path / FAILURES / f"{batch_name(min(indices), max(indices))}.json"
-        atomic_write_text(path, json.dumps({"cases": [min(indices), max(indices)], "count": len(indices),
-                                            "error": error, "time": _now()}, indent=2) + "\n")
+        _publish(atomic_write_text(path, json.dumps({"cases": [min(indices), max(indices)], "count": len(indices),
+                                                     "error": error, "time": _now()}, indent=2) + "\n"))
         return path
 
     def record_run(self, entry: dict[str, Any]) -> int:
@@ -228,9 +236,16 @@ class Store:
             if folder.is_dir() else []
 
     def completed(self) -> np.ndarray:
-        """The sorted case indices stored; a case in two batch files is a :class:`StoreError`."""
-        parts = [pq.read_table(p, columns=["case_index"]).column(0).to_numpy() for p in self.batch_files()]
-        idx = np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+        """The sorted case indices stored (from the batch files' names: first-last, consecutive, so a
+        resume of a 10^6-case store opens no file); a case in two batch files is a :class:`StoreError`."""
+        ranges = []
+        for p in self.batch_files():
+            try:
+                _, first, last = p.stem.split("-")
+                ranges.append(np.arange(int(first), int(last) + 1))
+            except ValueError:
+                raise StoreError(f"{str(self.path)!r}: {p.name} is not a batch file of this store") from None
+        idx = np.concatenate(ranges) if ranges else np.zeros(0, dtype=np.int64)
         idx.sort()
         dup = idx[1:][idx[1:] == idx[:-1]]
         if dup.size:
@@ -255,11 +270,10 @@ class Store:
         return out
 
     def table(self, columns: list[str] | None = None) -> pd.DataFrame:
-        """Every stored row, sorted by case index (empty with no batch yet)."""
-        files = self.batch_files()
-        if not files:
+        """Every stored row, sorted by case index (empty with no batch yet); one parquet dataset read."""
+        if not self.batch_files():
             return pd.DataFrame()
-        df = pd.concat([pd.read_parquet(p, columns=columns) for p in files], ignore_index=True)
+        df = pd.read_parquet(self.path / BATCHES, columns=columns)
         return df.sort_values("case_index", kind="stable").reset_index(drop=True)
 
     def locked_by(self) -> dict[str, Any] | None:

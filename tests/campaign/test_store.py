@@ -107,3 +107,12 @@ def test_failures_are_recorded_and_cleared_when_the_batch_is_stored(tmp_path: Pa
     store.write_batch(_rows([3, 4, 5]))
     assert store.failures() == []
     assert np.array_equal(store.missing(), np.array([0, 1, 2] + list(range(6, 14))))
+
+
+def test_a_batch_is_consecutive_cases_and_its_files_are_readable_by_others(tmp_path: Path) -> None:
+    store = _open(tmp_path / "s")
+    with pytest.raises(StoreError, match="consecutive case indices"):
+        store.write_batch(_rows([0, 2]))
+    path = store.write_batch(_rows([7, 8]))
+    assert path.name == "cases-0000000007-0000000008.parquet"
+    assert path.stat().st_mode & 0o777 == 0o644 and (tmp_path / "s" / "manifest.json").stat().st_mode & 0o777 == 0o644
