@@ -5,7 +5,8 @@ the condition set and, where the design is fixed, the certified auxiliary point)
 :class:`Work`; :func:`run_batch` computes the rows of a batch of case indices from it.
 The same function runs in-process, in a worker process, on a remote cluster: the results
 are those of :func:`stabcheck.validation.runner.validate_many` for the same cases (one
-ensemble call per batch, the simulator's single-run kernel), bit for bit.
+ensemble call per :data:`ENSEMBLE` cases of a batch, the simulator's single-run kernel;
+how cases are grouped into ensembles does not change a result), bit for bit.
 
 Rows (one per case; the columns of :func:`columns`, the same for every batch of a kind):
 
@@ -58,10 +59,13 @@ from stabcheck.validation.falsify import falsify
 from stabcheck.validation.point import PointChoice, choose_point, resolve_conditions
 from stabcheck.validation.result import ValidationResult
 from stabcheck.validation.runner import validate_many
-from stabcheck.validation.simulation import REFUSALS
+from stabcheck.validation.simulation import DEFAULT_BATCH, REFUSALS
 
 __all__ = ["Work", "prepare", "run_batch", "columns", "slug", "result_row", "REFUSED", "CHECK_FIELDS"]
 
+#: cases simulated side by side within a batch (validate_many's default ensemble): a batch of any
+#: size holds at most this many trajectories at once (a 20 s case peaks at about 20 MB)
+ENSEMBLE = DEFAULT_BATCH
 #: the status of a case the simulator refused (a bad initial state, an unstable step)
 REFUSED = "refused"
 #: per check: column suffix -> dtype
@@ -151,17 +155,21 @@ def _refused(exc: Exception) -> dict[str, Any]:
 
 def _validate(design: Design, choice: PointChoice, cases: Sequence[Case], spec: CampaignSpec
               ) -> list[dict[str, Any]]:
-    """validate_many of the batch as one ensemble; if the simulator refuses it, case by case."""
-    try:
-        return [result_row(r) for r in validate_many(design, choice, cases, spec.simulation, batch=len(cases))]
-    except REFUSALS:
-        rows = []
-        for case in cases:
-            try:
-                rows.append(result_row(validate_many(design, choice, [case], spec.simulation, batch=1)[0]))
-            except REFUSALS as exc:
-                rows.append(_refused(exc))
-        return rows
+    """validate_many on ensembles of at most ENSEMBLE cases, each turned into rows at once (so a
+    worker holds one ensemble's trajectories, whatever the batch); an ensemble the simulator
+    refuses is run case by case."""
+    rows: list[dict[str, Any]] = []
+    for start in range(0, len(cases), ENSEMBLE):
+        chunk = list(cases[start:start + ENSEMBLE])
+        try:
+            rows += [result_row(r) for r in validate_many(design, choice, chunk, spec.simulation, batch=len(chunk))]
+        except REFUSALS:
+            for case in chunk:
+                try:
+                    rows.append(result_row(validate_many(design, choice, [case], spec.simulation, batch=1)[0]))
+                except REFUSALS as exc:
+                    rows.append(_refused(exc))
+    return rows
 
 
 def _validation_rows(work: Work, indices: Sequence[int]) -> list[dict[str, Any]]:
