@@ -50,10 +50,16 @@ def register(sub: Any, common_parser: Any) -> None:
                     "batch by batch in a resumable parquet store.",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    run = actions.add_parser("run", parents=[common_parser(with_mode=False)], help="compute the missing cases",
+    run = actions.add_parser("run", help="compute the missing cases",
                              description="Compute every case of SPEC that the store lacks.", epilog=EXAMPLES,
                              formatter_class=argparse.RawDescriptionHelpFormatter)
-    run.add_argument("spec", metavar="SPEC.toml", help="the campaign spec")
+    run.add_argument("spec", metavar="SPEC.toml", help="the campaign spec (the design is its [design] table)")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="NAME=VALUE",
+                     help="override one design parameter of the spec (s c m T M D kappa k1 k2 k3 k4 uM B omega_x); "
+                          "repeatable; part of the campaign's identity")
+    run.add_argument("--json", action="store_true", help="print the run's report as one JSON object")
+    run.add_argument("--quiet", action="store_true", help="no progress display")
+    run.add_argument("--debug", action="store_true", help="on an unexpected error, print the traceback")
     run.add_argument("--store", required=True, metavar="DIR", help="the store folder (made, or resumed)")
     engine = run.add_mutually_exclusive_group()
     engine.add_argument("--workers", type=int, metavar="N",

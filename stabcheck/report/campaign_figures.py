@@ -97,7 +97,7 @@ def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]
     if st.kind == "gain-map" and not df.empty:
         m = st.spec["map"]
         x, y = f"param.{m['x']}", (f"param.{m['y']}" if m.get("y") else None)
-        fig, ax = plt.subplots(figsize=(7, 5))
+        fig, ax = plt.subplots(figsize=(7, 5.6))
         yy = df[y] if y else np.zeros(len(df))
         feas = df["feasible"].to_numpy(dtype=bool)
         breached = np.isfinite(df["breach_time"].to_numpy(dtype=float))
@@ -112,7 +112,8 @@ def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]
             fig.colorbar(sc, ax=ax, label="breach time [s]")
         ax.set_xlabel(m["x"])
         ax.set_ylabel(m["y"] if y else "")
-        ax.legend(fontsize=7)
+        ax.margins(0.08)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
         ax.set_title(title, fontsize=9)
         written.append(_save(fig, out / FIGURES[2], plt))
     return written
