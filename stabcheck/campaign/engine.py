@@ -14,8 +14,8 @@ the store by the client, at once.  What can be lost:
   rest.
 
 The cluster: a ``LocalCluster`` of worker processes (one thread each, and the environment
-of :data:`WORKER_ENVIRONMENT`: one thread of the simulator's parallel kernel, and glibc's
-mmap threshold that Dask's memory trimming would freeze; processes keep one batch's
+of :data:`WORKER_PRE_SPAWN_ENVIRONMENT`, glibc's mmap threshold that Dask's memory trimming
+would freeze; every task runs the simulator's parallel kernel on :data:`KERNEL_THREADS` thread; processes keep one batch's
 memory from another's) sized to the machine by default, or an existing scheduler at an
 address (``dask scheduler`` / ``dask worker``, dask-jobqueue, Kubernetes).  A worker
 plugin (:func:`_warm_plugin`) loads the compiled kernels once per worker, when it joins
@@ -46,7 +46,7 @@ if TYPE_CHECKING:
     from distributed import Client, LocalCluster
 
 __all__ = ["RunReport", "Tick", "run_campaign", "batches", "local_cluster", "IN_FLIGHT_PER_WORKER",
-           "WORKER_ENVIRONMENT", "kernel_threads", "warm_kernels"]
+           "KERNEL_THREADS", "WORKER_PRE_SPAWN_ENVIRONMENT", "kernel_threads", "in_worker", "warm_kernels"]
 
 #: batches queued per worker thread (enough that no worker idles between two results)
 IN_FLIGHT_PER_WORKER = 3
@@ -135,17 +135,18 @@ def _warm_plugin() -> Any:
     return WarmKernels()
 
 
-#: environment of every local worker process, set before it starts (Dask's pre-spawn environment)
-WORKER_ENVIRONMENT = {
-    # one thread of the simulator's parallel ensemble kernel per worker process: numba's default
-    # (every core) in every process oversubscribes the machine (measured: 2 workers on 2 cores
-    # were 0.73x one worker)
-    "NUMBA_NUM_THREADS": 1,
-    # Dask sets MALLOC_TRIM_THRESHOLD_, which freezes glibc's mmap threshold at 128 KiB: every
-    # large numpy temporary of the checks is then a fresh mmap (measured: +50 % CPU per case);
-    # a 32 MiB threshold gives the speed of a plain process back
-    "MALLOC_MMAP_THRESHOLD_": 32 * 2 ** 20,
-}
+#: threads of the simulator's parallel ensemble kernel per task (numba's default, every core in every
+#: worker process, oversubscribes the machine: measured, 2 workers on 2 cores were 0.73x one worker).
+#: Set in the thread that runs the task (numba's setting is per thread), not through
+#: NUMBA_NUM_THREADS: Dask writes a worker's start-up environment into the client's own, where it
+#: would clash with the client's numba
+KERNEL_THREADS = 1
+#: environment set before a local worker process starts (Dask's pre-spawn environment, which Dask
+#: also leaves in the client's own environment: only what the client ignores goes here).  Dask sets
+#: MALLOC_TRIM_THRESHOLD_, which freezes glibc's mmap threshold at 128 KiB: every large numpy
+#: temporary of the checks is then a fresh mmap (measured: +50 % CPU per case); a 32 MiB threshold
+#: gives the speed of a plain process back (glibc reads it once, at a process's start)
+WORKER_PRE_SPAWN_ENVIRONMENT = {"MALLOC_MMAP_THRESHOLD_": 32 * 2 ** 20}
 
 
 def local_cluster(workers: int | None = None) -> LocalCluster:
@@ -154,8 +155,8 @@ def local_cluster(workers: int | None = None) -> LocalCluster:
     from distributed import LocalCluster
 
     n = workers if workers is not None else max(1, len(os.sched_getaffinity(0)))
-    environ = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_ENVIRONMENT.items()}
-    with dask.config.set(environ):
+    pre_spawn = {f"distributed.nanny.pre-spawn-environ.{k}": v for k, v in WORKER_PRE_SPAWN_ENVIRONMENT.items()}
+    with dask.config.set(pre_spawn):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                             silence_logs=40)
 
@@ -182,10 +183,18 @@ def _as_completed() -> Any:
 
 
 def kernel_threads() -> int:
-    """The number of threads the simulator's parallel ensemble kernel uses in this process."""
-    import numba  # deferred on purpose: asked of the workers only
+    """The number of threads the simulator's parallel ensemble kernel uses in this thread."""
+    import numba  # deferred on purpose: asked in the workers only
 
     return int(numba.get_num_threads())
+
+
+def in_worker(task: Callable[[Work, list[int]], Any], work: Work, indices: list[int]) -> Any:
+    """Run ``task`` with :data:`KERNEL_THREADS` kernel threads (the function a worker is sent)."""
+    import numba  # deferred on purpose (see kernel_threads)
+
+    numba.set_num_threads(min(KERNEL_THREADS, numba.get_num_threads()))
+    return task(work, indices)
 
 
 def _threads(client: Client) -> int:
@@ -223,9 +232,8 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
             dashboard = c.dashboard_link
             nworkers = len(c.nthreads())
             if info is not None:
-                kernel = sorted(set(c.run(kernel_threads).values()))
-                info(f"Dask: {nworkers} workers, {_threads(c)} threads, {'/'.join(map(str, kernel))} kernel "
-                     f"thread(s) per worker (NUMBA_NUM_THREADS); dashboard {dashboard}")
+                info(f"Dask: {nworkers} workers, {_threads(c)} threads, {KERNEL_THREADS} simulator-kernel thread "
+                     f"per task; dashboard {dashboard}")
             run_number = store.record_run({"stored_before": already, "workers": nworkers,
                                            "scheduler": scheduler or ("given client" if client else "local")})
             shared = c.scatter(work, broadcast=True, hash=False)
@@ -238,7 +246,7 @@ def run_campaign(spec: CampaignSpec, store: Store, *, scheduler: str | None = No
 
             def submit(n: int) -> None:
                 for chunk in pending:
-                    fut = c.submit(task, shared, chunk, key=f"stabcheck-{work.identity}-{run_token}-{chunk[0]}-{chunk[-1]}",
+                    fut = c.submit(in_worker, task, shared, chunk, key=f"stabcheck-{work.identity}-{run_token}-{chunk[0]}-{chunk[-1]}",
                                    pure=False)
                     flight[fut] = chunk
                     queue.add(fut)

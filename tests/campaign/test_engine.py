@@ -142,3 +142,15 @@ def test_cli_refuses_a_mismatched_store_and_summarises_a_complete_one(tmp_path: 
     assert c54["worst_relative_margin"] == float(np.min(rel))
     assert {Path(p).name for p in summary["figures"]} == {"margins.png", "breach_times.png"}
     assert all(Path(p).stat().st_size > 1000 for p in summary["figures"])
+
+
+def test_tasks_run_one_kernel_thread_and_the_client_keeps_its_own(client: Any) -> None:
+    """A task runs the simulator's kernel on one thread; this process's numba setting is untouched."""
+    import numba
+
+    from stabcheck.campaign.engine import in_worker, kernel_threads
+
+    before = numba.get_num_threads()
+    assert client.submit(in_worker, lambda w, i: kernel_threads(), None, [0], pure=False).result() == 1
+    assert numba.get_num_threads() == before and "NUMBA_NUM_THREADS" not in os.environ
+    assert set(client.run(lambda: os.environ.get("MALLOC_MMAP_THRESHOLD_")).values()) == {str(32 * 2 ** 20)}
