@@ -231,7 +231,7 @@ def test_proofs_refuses_an_unwritable_errata_path_before_the_audit(capsys: pytes
         assert "--errata" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", ["check", "sweep", "simulate", "converge", "validate", "report"])
+@pytest.mark.parametrize("command", ["check", "sweep", "simulate", "converge", "validate", "design", "report"])
 def test_every_command_has_worked_examples_and_json(capsys: pytest.CaptureFixture[str], command: str) -> None:
     """The README's promise: every command has --help with worked examples and --json."""
     capsys.readouterr()
