@@ -33,14 +33,11 @@ import numpy as np
 from stabcheck.campaign.spec import CampaignSpec
 from stabcheck.model.params import Design
 from stabcheck.search.scan import design_with
-from stabcheck.validation.cases import VECTOR_BOUNDS, Case, paper_case
-from stabcheck.validation.draw import EDGE_PROBABILITY
+from stabcheck.validation.cases import Case, paper_case
+from stabcheck.validation.draw import draw_vectors
 
 __all__ = ["case_id", "draw_vectors_slice", "drawn_cases", "MapPoint", "map_point", "point_design",
            "perturbed_design", "perturbation_factors", "initial_case"]
-
-#: generator outputs per case vector entry (draw_vectors: pick, which edge, uniform)
-_PER_ENTRY = 3
 
 
 def case_id(identity: str, index: int) -> str:
@@ -48,30 +45,11 @@ def case_id(identity: str, index: int) -> str:
     return f"{identity}:{index}"
 
 
-def _edges(lo: float, hi: float) -> tuple[float, ...]:
-    # the edge values of draw_vectors: the bounds, and 0 where it lies inside
-    return (lo, hi, 0.0) if lo < 0.0 < hi else (lo, hi)
-
-
 def draw_vectors_slice(seed: int, start: int, stop: int) -> list[tuple[float, ...]]:
     """Rows ``start`` to ``stop - 1`` of ``draw_vectors(stop, seed)`` (defaults), drawn from row ``start`` on."""
     if not 0 <= start <= stop:
         raise ValueError(f"a slice of a draw needs 0 <= start <= stop, got {start}, {stop}")
-    n = len(VECTOR_BOUNDS)
-    bitgen = np.random.PCG64(int(seed))
-    bitgen.advance(start * n * _PER_ENTRY)
-    u = np.random.Generator(bitgen).random((stop - start, n, _PER_ENTRY))
-    out = []
-    for row in u:
-        vec = []
-        for (lo, hi), (pick, which, x) in zip(VECTOR_BOUNDS, row, strict=True):
-            if pick < EDGE_PROBABILITY:
-                edges = _edges(lo, hi)
-                vec.append(float(edges[min(int(which * len(edges)), len(edges) - 1)]))
-            else:
-                vec.append(float(lo + (hi - lo) * x))
-        out.append(tuple(vec))
-    return out
+    return [] if stop == start else draw_vectors(stop - start, seed, start=start)
 
 
 def drawn_cases(spec: CampaignSpec, indices: Sequence[int]) -> list[Case]:

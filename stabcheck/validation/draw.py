@@ -39,13 +39,18 @@ def _edges(lo: float, hi: float) -> tuple[float, ...]:
     return (lo, hi, 0.0) if lo < 0.0 < hi else (lo, hi)
 
 
+#: generator outputs per case-vector entry: pick (edge or interior), which edge, the uniform
+UNIFORMS_PER_ENTRY = 3
+
+
 def draw_vectors(count: int, seed: int = 0, *, max_amplitude: float = 1.0, max_velocity: float = 1.0,
-                 controller_states: bool = True) -> list[tuple[float, ...]]:
+                 controller_states: bool = True, start: int = 0) -> list[tuple[float, ...]]:
     """``count`` case vectors from the generator seeded with ``seed`` (see the module docstring).
 
     ``max_amplitude`` and ``max_velocity`` cap the shape amplitudes; ``controller_states=False``
     fixes x(0) = ub(0) = 0.  Every vector consumes 3 uniforms per entry, so draws are prefixes
-    of each other.
+    of each other, and ``start`` skips the first ``start`` vectors without drawing them (the
+    generator is advanced): ``draw_vectors(n, s, start=k)`` is ``draw_vectors(k + n, s)[k:]``.
     """
     if count < 1:
         raise ValueError(f"a draw needs a positive count, got {count}")
@@ -60,8 +65,11 @@ def draw_vectors(count: int, seed: int = 0, *, max_amplitude: float = 1.0, max_v
         elif name in ("x0", "ub0") and not controller_states:
             lo = hi = 0.0
         bounds.append((lo, hi))
-    rng = np.random.Generator(np.random.PCG64(int(seed)))
-    u = rng.random((count, len(bounds), 3))
+    if int(start) != start or start < 0:
+        raise ValueError(f"the start of a draw is an integer >= 0, got {start!r}")
+    bitgen = np.random.PCG64(int(seed))
+    bitgen.advance(int(start) * len(bounds) * UNIFORMS_PER_ENTRY)
+    u = np.random.Generator(bitgen).random((count, len(bounds), UNIFORMS_PER_ENTRY))
     out = []
     for row in u:
         vec = []

@@ -75,3 +75,10 @@ def test_edge_values_are_drawn_at_the_stated_rate() -> None:
     n = arr.size
     sd = (n * EDGE_PROBABILITY * (1 - EDGE_PROBABILITY)) ** 0.5
     assert abs(edge.sum() - n * EDGE_PROBABILITY) < 5 * sd
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32), start=st.integers(0, 40), count=st.integers(1, 8))
+def test_a_draw_from_an_offset_is_the_tail_of_the_whole_draw(seed: int, start: int, count: int) -> None:
+    """``start`` advances the generator instead of drawing: the same vectors, bit for bit."""
+    assert draw_vectors(count, seed, start=start) == draw_vectors(start + count, seed)[start:]
