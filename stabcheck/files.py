@@ -128,27 +128,28 @@ def save_figure(fig: Any, path: str | Path, dpi: int = 120) -> Path:
 def staged_tree(out: str | Path) -> Iterator[Path]:
     """Yield a staging folder; on success move everything in it into ``out``, else discard it.
 
-    Files and folders written into the staging folder replace their namesakes in ``out``
-    (a folder is replaced whole); nothing in ``out`` changes until the block ends without
-    an exception.
+    Files written into the staging folder replace their namesakes in ``out``; folders are
+    merged file by file, so files of ``out`` that this run did not write (another document's
+    figures in a shared ``figures`` folder) are kept.  Nothing in ``out`` changes until the
+    block ends without an exception.
     """
     target = Path(out)
     target.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=target))
     try:
         yield staging
-        for item in sorted(staging.iterdir()):
-            destination = target / item.name
-            if item.is_dir():
-                old = None
-                if destination.exists():
-                    old = Path(tempfile.mkdtemp(prefix=f".old-{item.name}-", dir=target))
-                    old.rmdir()
-                    os.replace(destination, old)
-                os.replace(item, destination)
-                if old is not None:
-                    shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(item, destination)
+        _move_into(staging, target)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _move_into(source: Path, target: Path) -> None:
+    """Move every file under ``source`` to the same place under ``target`` (replacing namesakes)."""
+    for item in sorted(source.iterdir()):
+        destination = target / item.name
+        if item.is_dir() and destination.is_dir():
+            _move_into(item, destination)
+        else:
+            if destination.is_dir():
+                shutil.rmtree(destination)
+            os.replace(item, destination)

@@ -207,8 +207,8 @@ def write_report(settings: ReportSettings, progress: Callable[[str], None] | Non
     """Compute the report and write it: the markdown, its figures and the numbers, all or nothing.
 
     Everything is written into a staging folder inside ``settings.out`` and moved into place
-    only when the whole report is computed (the ``figures`` folder is replaced whole), so an
-    interrupted run leaves the previous report as it was.
+    only when the whole report is computed (files replace their namesakes; other files in docs/
+    and docs/figures/ are kept), so an interrupted run leaves the previous report as it was.
     """
     with staged_tree(settings.out) as staging:
         staged = dataclasses.replace(settings, out=staging)

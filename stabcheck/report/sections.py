@@ -315,11 +315,11 @@ def section_claims(ctx: Context) -> Section:
          "`python -m proofs`; `python -m stabcheck validate --gains paper --mode sharpened`"],
         ["Theorem 1: p(z,t) uniformly bounded; the input and ub bounded; p″ bounded",
          f"Theorem 1: **{status('Theorem 1')}**; p″ bounded: **{pdd}**. "
-         f"Simulated: max |ub| = {_fmt(ctrl['max_abs_ub'], 3)}, x in [{_fmt(ctrl['x_min'], 3)}, "
-         f"{_fmt(ctrl['x_max'], 3)}]; with valid (sharpened) constants, ub bounded: "
+         f"The continuous-time loop: max |ub| = {_fmt(ctrl['max_abs_ub'], 3)}, x in [{_fmt(ctrl['x_min'], 3)}, "
+         f"{_fmt(ctrl['x_max'], 3)}] before it leaves B (ẋ at t = 0 is "
+         f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself); validation's ub bounded: "
          f"**{sharp['checks'].get('ub bounded')}**, x bounded: **{sharp['checks'].get('x bounded')}** "
-         "(at every resolution tried; the runs are not converged, but ẋ at t = 0 is "
-         f"{_fmt(sim_['initial_control']['xdot'], 2)} per second by the law itself).",
+         "(withheld where Δt does not resolve the controller).",
          "`python -m stabcheck simulate --gains paper --json`"],
         [f"Figs. 4-5: |p(s,t)| stays below B = {B} under the control",
          f"**{'No' if ctrl['first_breach_time'] is not None else 'Yes'}.** The continuous-time loop (by the "
@@ -328,15 +328,18 @@ def section_claims(ctx: Context) -> Section:
          f"{_fmt(ctrl['max_abs_boundary_deflection'])}, first breach {_fmt(ctrl['first_breach_time'])} s. "
          f"The sampled implementation at Δt = {_fmt(r['sim:controlled'].parameters['dt'])} (stiffness unchecked): "
          f"first breach {_fmt(sim_['sampled_unchecked']['first_breach_time'])} s, not converged. "
-         f"{breaches} of {len(sens)} sampled variants of the unstated ωx, x(0), ub(0), p̈′ estimate reach B "
+         f"{breaches} of {len(sens)} variants (continuous-time loop) of the unstated ωx, x(0), ub(0), p̈′ "
+         "estimate reach B "
          "(of the ωx tried, " + (", ".join(calm) if calm else "none") + " keep the tip below B). Validation's "
          f"constraint check with valid constants: **{sharp['checks'].get('constraint')}** (withheld where Δt "
          "does not resolve the controller).",
          "`python -m stabcheck simulate --gains paper`; `python -m stabcheck validate --gains paper`"],
         ["Figs. 6-7: |u| ≤ uM, with no chattering (contribution iii)",
-         f"|u| ≤ uM holds by construction (max |u| = {_fmt(ctrl['max_abs_u'])}); but u is saturated "
-         f"{100 * ctrl['saturated_fraction']:.1f}% of the time and changes sign {ctrl['u_sign_changes']} "
-         f"times in {_fmt(sim_['t_end'])} s.", "`python -m stabcheck simulate --gains paper --json`"],
+         f"|u| ≤ uM holds by construction (max |u| = {_fmt(ctrl['max_abs_u'])}). In the continuous-time loop "
+         f"the input switches between ±uM at about {_fmt(sim_['initial_control']['switching_frequency'], 2)} Hz "
+         "from t = 0 (N(x)'s cycles: chattering, though a fast one); its cycle mean is saturated "
+         f"{100 * ctrl['saturated_fraction']:.1f}% of the time until the run leaves B at "
+         f"{_fmt(ctrl['stop_time'])} s.", "`python -m stabcheck simulate --gains paper --json`"],
         ["The simulation results are reproducible with finite differences Δz = 0.05, Δt = 1e-4",
          f"Free string converged: **{conv['free string']['converged']}**; closed loop converged: "
          f"**{conv['closed loop']['converged']}** (monitor verdicts "

@@ -62,7 +62,8 @@ class Resolution:
     """Whether a run's dt resolved x's phase (max |x'| dt) and the controller's growing rates (max dt Re(lambda)).
 
     An unresolved run is not the continuous-time loop: its trajectory is an artefact of dt, and no
-    check on it is evidence for or against the theorem.
+    dynamic check on it is evidence for or against the theorem (a pointwise inequality of the
+    state still is).
     """
 
     resolved: bool
@@ -76,8 +77,9 @@ class Resolution:
     def sentence(self) -> str:
         return (f"dt does not resolve the controller's fast dynamics on this run (max |x'| dt = "
                 f"{self.max_phase_step:.3g} rad, max dt Re(lambda) = {self.max_growth_step:.3g}; both must stay "
-                f"below {RESOLVED_STEP:g}): the run is not the continuous-time loop, so no check on it decides "
-                "anything (the fast-Nussbaum method of docs/continuous-loop.md simulates this regime)")
+                f"below {RESOLVED_STEP:g}): the run is not the continuous-time loop, so its dynamic checks are "
+                "withheld (undecided); the pointwise ones ((36), (57), (60)) still decide; the fast-Nussbaum "
+                "method of docs/continuous-loop.md simulates this regime")
 
 
 @dataclass(frozen=True)

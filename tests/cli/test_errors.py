@@ -164,10 +164,8 @@ def test_staged_tree_is_all_or_nothing(names: list[str], fail: bool) -> None:
         if fail:
             assert files == ["figures/old.png", "keep.md"]
         else:
-            expected = set(names) | {"keep.md"}
-            if not any(n.startswith("figures/") for n in names):
-                expected.add("figures/old.png")
-            assert files == sorted(expected)
+            # written files replace their namesakes; others in the same folders are kept
+            assert files == sorted(set(names) | {"keep.md", "figures/old.png"})
         assert not [p for p in out.iterdir() if p.name.startswith(".")]
 
 
