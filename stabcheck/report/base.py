@@ -40,6 +40,11 @@ class ReportSettings:
         return 6 if self.quick else 60
 
     @property
+    def design_budget(self) -> int:
+        """Evaluations of the co-design search (``python -m stabcheck design --budget``)."""
+        return 8 if self.quick else 120
+
+    @property
     def examples(self) -> int:
         return 3 if self.quick else 50
 

@@ -159,7 +159,8 @@ def section_boundaries(ctx: Context) -> Section:
 #: The report's sections, in order.  Each computes its results and renders them.
 SECTIONS: tuple[Callable[[Context], Section], ...] = (
     section_design, section_verdicts, section_boundaries, more.section_proofs, more.section_simulation,
-    more.section_sensitivity, more.section_convergence, more.section_validation, more.section_claims)
+    more.section_sensitivity, more.section_convergence, more.section_validation, more.section_design_search,
+    more.section_claims)
 
 
 def build_report(settings: ReportSettings, design: Design | None = None,

@@ -16,6 +16,11 @@ from sim.continuous import continuous_loop
 from sim.converge import convergence_study
 from sim.monitors import compute_monitors
 from sim.plots import paper_figures
+from stabcheck.design.evaluate import DesignProblem
+from stabcheck.design.optimise import optimise
+from stabcheck.design.output import side_by_side
+from stabcheck.design.space import SearchSpace
+from stabcheck.model.conditions import condition_set
 from stabcheck.model.params import Design
 from stabcheck.report.base import Context, Section, _fmt, _table
 from stabcheck.report.validation_figures import plot_validation
@@ -272,6 +277,45 @@ def section_validation(ctx: Context) -> Section:
             "compared at the same instant) confirms a violation beyond it, and is undecided otherwise "
             "(`validate` exits 0, 1, 3).\n\n" + "\n\n".join(parts))
     return Section("Validation against simulation", body, numbers, figures)
+
+
+#: the co-design search the report runs (python -m stabcheck design --free ...)
+DESIGN_FREE = ("k1", "k2", "k3", "k4", "omega_x")
+
+
+def section_design_search(ctx: Context) -> Section:
+    """Gains certified by the sharpened conditions whose continuous-time loop works, or why none in the box does."""
+    s = ctx.settings
+    budget = s.design_budget
+    space = SearchSpace.around(ctx.design.gains, DESIGN_FREE)
+    problem = DesignProblem(ctx.design.plant, ctx.design.gains, space, condition_set("sharpened"))
+    ctx.progress(f"co-design search, {budget} evaluations")
+    result = optimise(problem, budget=budget, seed=0)
+    table = side_by_side(result)
+    command = f"python -m stabcheck design --gains paper --free {','.join(DESIGN_FREE)} --budget {budget} --out d.toml"
+    names = list(table["columns"])
+    headers = [{"base": "paper's gains", "design": "found design", "nearest_miss": "nearest miss"}.get(n, n)
+               for n in names]
+    keys = [("certified (sharpened)", "certified"), ("certificate margin", "certificate_margin"),
+            ("every requirement met", "working"), ("binding requirement", "binding"),
+            ("max |p(s,t)| [m]", "max_abs_boundary_deflection"), ("worst settling time [s]", "worst_settling_time"),
+            ("worst saturated fraction", "worst_saturated_fraction"), ("max |x|", "max_abs_x"),
+            ("R(0) of (61) [m]", "bound61_t0")]
+    rows = [[label] + [_fmt(table["columns"][n].get(key)) if not isinstance(table["columns"][n].get(key), str)
+                       else table["columns"][n].get(key) for n in names] for label, key in keys]
+    gains_rows = [[g] + [_fmt(table["columns"][n]["gains"].get(g)) for n in names] for g in DESIGN_FREE]
+    proved = table["proved"]
+    body = (f"`{command}` ([the method](design.md)): CMA-ES over {', '.join(DESIGN_FREE)} (log scale, the "
+            "default box), the exact sharpened certificate as a hard constraint, and the continuous-time loop "
+            "simulated on the paper's initial state and drawn ones, re-run at Δt/2 for every candidate that "
+            f"works. {budget} evaluations: "
+            + ("a design meets every requirement." if result.found else
+               f"no design in the box meets every requirement (binding: {table['binding'] or '—'}).")
+            + "\n\n" + _table(["gain"] + headers, gains_rows) + "\n\n" + _table(["", *headers], rows)
+            + ("\n\nProved exactly, whatever the gains:\n\n" + "\n".join(f"- {p}" for p in proved)
+               if proved else ""))
+    return Section(table["title"], body, {"found": result.found, "binding": table["binding"],
+                                          "columns": table["columns"], "budget": budget})
 
 
 def section_claims(ctx: Context) -> Section:

@@ -65,6 +65,17 @@ def test_k1_boundary_matches_sweep_command(quick_report: tuple[str, dict, Path],
     assert out["boundary"] == [pytest.approx(2.0, abs=1e-6)]
 
 
+def test_the_design_section_states_its_outcome(quick_report: tuple[str, dict, Path]) -> None:
+    """The co-design section is titled by its outcome and carries the paper's gains beside the other column."""
+    text, numbers, _ = quick_report
+    title = "A design that works" if any(n.get("found") for k, n in numbers.items()
+                                         if isinstance(n, dict) and "budget" in n) else "Why no design in the box works"
+    assert f"## {title}" in text
+    section = numbers[title]
+    assert "base" in section["columns"] and section["columns"]["base"]["gains"]["k1"] == 3.0
+    assert section["binding"] is None if section["found"] else section["binding"]
+
+
 def test_figures_written(quick_report: tuple[str, dict, Path]) -> None:
     text, _, out = quick_report
     for line in text.splitlines():
