@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -28,7 +29,8 @@ from .controller import RESOLVED_STEP, SATURATION_LEVEL
 from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, STOP_STIFF, Trajectory
 
 __all__ = ["Monitors", "compute_monitors", "EnergyBalance", "energy_balance", "discrete_energy",
-           "CHATTER_RATE", "SATURATION_LEVEL", "GROWTH_FACTOR", "JSON_KEYS", "RESOLVED_STEP"]
+           "CHATTER_RATE", "SATURATION_LEVEL", "GROWTH_FACTOR", "JSON_KEYS", "RESOLVED_STEP", "controller_steps",
+           "resolves"]
 
 #: more than this many sign changes of u per second is reported as chattering
 #: (the string's third natural frequency is about 7 Hz, i.e. 14 sign changes per second).
@@ -94,6 +96,16 @@ class Monitors:
         return out
 
 
+def controller_steps(step_monitors: Mapping[str, Any]) -> tuple[float, float]:
+    """(max |x'| dt, max dt Re(lambda)) over a run, from the step loop's monitors (0 where not recorded)."""
+    return (float(step_monitors.get("max_phase_step") or 0.0), float(step_monitors.get("max_growth_step") or 0.0))
+
+
+def resolves(step: float) -> bool:
+    """Whether a per-step phase or growth of the controller is resolved (at most :data:`RESOLVED_STEP`)."""
+    return not step > RESOLVED_STEP
+
+
 def compute_monitors(traj: Trajectory) -> Monitors:
     """Monitors of one run (see the module docstring); the verdict names the first problem and its time."""
     params = traj.parameters
@@ -153,14 +165,13 @@ def compute_monitors(traj: Trajectory) -> Monitors:
     rate = sign_changes / duration if duration > 0 else 0.0
     t_end = float(params["t_end"])
     reached = traj.stop_reason == STOP_COMPLETED
-    phase_step = float(sm.get("max_phase_step") or 0.0) if every else float("nan")
-    growth_step = float(sm.get("max_growth_step") or 0.0) if every else float("nan")
+    phase_step, growth_step = controller_steps(sm) if every else (float("nan"), float("nan"))
     code, verdict = _verdict(traj, free=free, B=B, uM=uM, first_breach=first_breach, max_ps=max_ps,
                              max_u=max_u, max_ub=max_ub, x=np.array([x_min, x_max]),
                              saturated_fraction=saturated_fraction, sign_changes=sign_changes, rate=rate,
                              finite=finite)
     nussbaum = sm.get("nussbaum_integral") if every else None
-    if not free and every and (phase_step > RESOLVED_STEP or growth_step > RESOLVED_STEP):
+    if not free and every and not (resolves(phase_step) and resolves(growth_step)):
         verdict += (f"; UNRESOLVED by dt = {float(params['dt']):g}: max |x'| dt = {phase_step:.3g} rad, "
                     "max dt Re(lambda) "
                     f"= {growth_step:.3g} of the controller's growing rate (both must stay below {RESOLVED_STEP:g}): "
@@ -174,8 +185,8 @@ def compute_monitors(traj: Trajectory) -> Monitors:
         stop_time=traj.stop_time, t_end=t_end, sample_interval=sample_interval, free=free,
         loop=str(params.get("loop", "sampled")),
         nussbaum_integral=float(nussbaum) if nussbaum is not None else float("nan"),
-        max_phase_step=phase_step, phase_resolved=free or not phase_step > RESOLVED_STEP,
-        max_growth_step=growth_step, growth_resolved=free or not growth_step > RESOLVED_STEP,
+        max_phase_step=phase_step, phase_resolved=free or resolves(phase_step),
+        max_growth_step=growth_step, growth_resolved=free or resolves(growth_step),
         explicit_limit_dt=sm.get("explicit_limit_dt") if every else None, from_every_level=every)
 
 

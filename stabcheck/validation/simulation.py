@@ -38,7 +38,7 @@ from sim import (
 )
 from sim.converge import convergence_study
 from sim.controller import RESOLVED_STEP
-from sim.monitors import GROWTH_FACTOR
+from sim.monitors import GROWTH_FACTOR, controller_steps, resolves
 from stabcheck.model.params import Design
 from stabcheck.validation.cases import Case
 
@@ -191,11 +191,9 @@ class Run:
     @property
     def resolution(self) -> Resolution:
         """Whether dt resolved the controller's fast dynamics along the run (from the step loop's monitors)."""
-        sm = self.trajectory.step_monitors
-        phase = float(sm.get("max_phase_step") or 0.0)
-        growth = float(sm.get("max_growth_step") or 0.0)
         # a trajectory not made by the simulator (no step monitors) makes no claim either way
-        return Resolution(not (phase > RESOLVED_STEP or growth > RESOLVED_STEP), phase, growth)
+        phase, growth = controller_steps(self.trajectory.step_monitors)
+        return Resolution(resolves(phase) and resolves(growth), phase, growth)
 
     @property
     def left_barrier(self) -> bool:
