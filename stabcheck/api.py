@@ -50,7 +50,7 @@ def load_design(gains: str = "paper", **overrides: Any) -> Design:
     Auxiliary parameters (zeta, beta, chi1..chi4) are not part of a design: pass them to
     :func:`validate` as ``point``.
     """
-    design, aux = resolve_design(gains, {k: v for k, v in overrides.items()})
+    design, aux = resolve_design(gains, overrides)
     if aux:
         raise ParameterError(f"load_design: {', '.join(sorted(aux))} are auxiliary parameters, not part of a "
                              "design (give them to validate(..., point=...))")

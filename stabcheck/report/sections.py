@@ -301,8 +301,10 @@ def section_design_search(ctx: Context) -> Section:
             ("max |p(s,t)| [m]", "max_abs_boundary_deflection"), ("worst settling time [s]", "worst_settling_time"),
             ("worst saturated fraction", "worst_saturated_fraction"), ("max |x|", "max_abs_x"),
             ("R(0) of (61) [m]", "bound61_t0")]
-    rows = [[label] + [_fmt(table["columns"][n].get(key)) if not isinstance(table["columns"][n].get(key), str)
-                       else table["columns"][n].get(key) for n in names] for label, key in keys]
+    def cell(value: Any) -> str:
+        return value if isinstance(value, str) else _fmt(value)
+
+    rows = [[label] + [cell(table["columns"][n].get(key)) for n in names] for label, key in keys]
     gains_rows = [[g] + [_fmt(table["columns"][n]["gains"].get(g)) for n in names] for g in DESIGN_FREE]
     proved = table["proved"]
     body = (f"`{command}` ([the method](design.md)): CMA-ES over {', '.join(DESIGN_FREE)} (log scale, the "
