@@ -110,6 +110,8 @@ from .scheme import (
     highest_frequency,
     initial_previous_level,
     model_acceleration,
+    string_step,
+    tip_data,
 )
 from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
 
@@ -159,25 +161,21 @@ _C_POSITIVE_FRACTION = 16
 @njit(cache=True)
 def _data_at(p: NDArray[np.float64], vel: NDArray[np.float64], d: float, plant: NDArray[np.float64],
              consts: NDArray[np.float64], uses_d: bool, out: NDArray[np.float64]) -> None:  # pragma: no cover
-    """:func:`sim.fastcycle.plant_data` of the state (p, p_t) with the disturbance d."""
-    m = plant[0]
-    c = plant[1]
-    T = plant[2]
-    M = plant[3]
-    dz = plant[4]
+    """:func:`sim.fastcycle.plant_data` of the state (p, p_t) with the disturbance d (the measurements
+    and model accelerations of :func:`sim.scheme.tip_data`)."""
     n = p.shape[0] - 1
-    mass_tip = M + 0.5 * m * dz
-    inv_dz = 1.0 / dz
-    inv_dz2 = inv_dz * inv_dz
-    i = n - 2
-    a0 = (T * (p[i + 1] - 2.0 * p[i] + p[i - 1]) * inv_dz2 - c * vel[i]) / m
-    i = n - 1
-    a1 = (T * (p[i + 1] - 2.0 * p[i] + p[i - 1]) * inv_dz2 - c * vel[i]) / m
-    tip = -T * (p[n] - p[n - 1]) * inv_dz - 0.5 * c * dz * vel[n]
+    # tip_data reads only the constants that do not involve dt (so any dt > 0 serves)
+    co = _scheme_coefficients(plant[0], plant[1], plant[2], plant[3], plant[4], 1.0)
+    mass_tip = co[0]
+    dz = plant[4]
+    levels = np.empty((1, n + 1, 1))
+    velocity = np.empty((1, n + 1, 1))
+    levels[0, :, 0] = p
+    velocity[0, :, 0] = vel
+    y1, y2, w, wd, a0, a1, spring, damping = tip_data(levels, 0, velocity, 0, 0, co)
+    tip = -spring - damping
     a2p = (tip + d) / mass_tip
     a2c = a2p if uses_d else tip / mass_tip
-    w = (3.0 * p[n] - 4.0 * p[n - 1] + p[n - 2]) * 0.5 * inv_dz
-    wd = (3.0 * vel[n] - 4.0 * vel[n - 1] + vel[n - 2]) * 0.5 * inv_dz
     plant_data(p[n], vel[n], w, wd, a0, a1, a2c, a2p, vel[n - 2], vel[n - 1], vel[n], dz, mass_tip, consts, out)
 
 
@@ -252,13 +250,23 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
     B = consts[6]
     omega_x = consts[7]
     n = p_0.shape[0] - 1
-    (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
-     a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
-    pm = p_m1.copy()
-    pc = p_0.copy()
-    pn = np.zeros(n + 1)
+    co = _scheme_coefficients(m, c, T, M, dz, dt)
+    mass_tip = co[0]
+    inv_2dz = co[5]
+    inv_2dt = co[6]
+    # p^{k-1}, p^k, p^{k+1} in the layout of the scheme's kernel (one run): views pm, pc, pn
+    levels = np.zeros((3, n + 1, 1))
+    levels[0, :, 0] = p_m1
+    levels[1, :, 0] = p_0
+    pm = levels[0, :, 0]
+    pc = levels[1, :, 0]
+    pn = levels[2, :, 0]
     vel = v_0.copy()
     vc = np.zeros(n + 1)
+    force = np.zeros(1)
+    total = np.zeros(1)
+    no_src_space = np.zeros((0, n + 1))
+    no_src_time = np.zeros((0, 1))
     n_pd = len(PLANT_DATA)
     n_cm = len(CYCLE_MEANS)
     pd_prev = np.zeros(n_pd)
@@ -444,11 +452,8 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
         u_mean = integral_u / dt
         u_force = u_mean if k == 0 else 0.5 * (u_prev + u_mean)
         # string: p^{k+1} by the scheme's leapfrog, with the input's hat mean around t_k
-        pn[0] = 0.0
-        for i in range(1, n):
-            pn[i] = a_side * (pc[i + 1] + pc[i - 1]) + a_mid * pc[i] - a_prev * pm[i]
-        force = u_force + d_arr[k] - T * (pc[n] - pc[n - 1]) * inv_dz
-        pn[n] = (dt2 * force + 2.0 * mass_tip * pc[n] - coef_tip * pm[n]) * inv_tip
+        force[0] = u_force + d_arr[k]
+        string_step(levels, 0, 1, 2, force, co, no_src_space, no_src_time, k, total)
         finite = True
         for i in range(n + 1):
             vc[i] = (pn[i] - pm[i]) * inv_2dt

@@ -48,12 +48,11 @@ from .scheme import (
     STATUS_OK,
     STATUS_STIFF,
     ControllerStiffnessError,
-    advance,
+    advance_block_of_one,
     advance_blocks,
     check_stability,
     initial_previous_level,
     model_acceleration,
-    scratch_size,
 )
 from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, STOP_STIFF, Trajectory
 
@@ -393,33 +392,9 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
     params.update({"x0": float(x0), "ub0": float(ub0),
                    "disturbance": disturbance.to_dict() | {"within_plant_D": disturbance.bound <= float(plant.D)},
                    "initial_condition": _describe_initial(p0, pdot0)})
-    n = setup.grid.n
-    n_rec = setup.n_steps // setup.store_every + 2
-    p_out = np.zeros((n_rec, n + 1))
-    v_out = np.zeros((n_rec, n + 1))
-    sig_out = np.zeros((n_rec, N_SIGNALS))
-    step_out = np.zeros(n_rec, dtype=np.int64)
-    counters = np.array([0, -1, -1], dtype=np.int64)
-    scratch = np.zeros(scratch_size(n))
-    mon = initial_monitors()
-    u_mean = np.zeros(n_rec)
-    total_levels = setup.n_steps + 1
-    status = STATUS_OK
-    k = 0
-    while k < total_levels:
-        k_stop = min(total_levels, k + CHUNK)
-        status = advance(p_prev, p_curr, ctrl, k, k_stop, k_stop == total_levels, setup.plant_arr,
-                         setup.consts.as_array(), free, setup.pddot_mode, controller_uses_d, d_arr,
-                         setup.src_space, setup.src_time, setup.store_every, p_out, v_out, sig_out,
-                         step_out, counters, scratch, setup.loop, mon, u_mean)
-        k = k_stop
-        if progress is not None:
-            progress(k / total_levels)
-        if status != STATUS_OK:
-            break
-    traj = _trajectory(setup, params, p_out, v_out, sig_out, step_out, int(counters[0]), status,
-                       int(counters[1]), float(p_curr[-1]), mon, u_mean)
-    if status == STATUS_STIFF:
+    traj = _run_blocks(setup, p_prev[None], p_curr[None], ctrl[None], d_arr[None], [params], free=free,
+                       uses_d=controller_uses_d, progress=progress)[0]
+    if traj.stop_reason == STOP_STIFF:
         raise _refusal(setup, traj)
     return traj
 
@@ -508,9 +483,21 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
                        "disturbance": dist.to_dict() | {"within_plant_D": dist.bound <= float(plant.D)},
                        "initial_condition": _describe_initial(p0s[j], pdots[j]), "ensemble_index": j})
         params_list.append(params)
+    return Ensemble(tuple(_run_blocks(setup, p_prev, p_curr, ctrl, d_arr, params_list, free=free,
+                                      uses_d=controller_uses_d, progress=progress)))
+
+
+def _run_blocks(setup: _Setup, p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
+                d_arr: NDArray[np.float64], params_list: Sequence[dict[str, Any]], *, free: bool, uses_d: bool,
+                progress: Progress | None) -> list[Trajectory]:
+    """Run R initial states ((R, n+1) levels p^{-1}, p^0, (R, CTRL_SIZE) controller states, (R, levels)
+    disturbances) through the one kernel :func:`sim.scheme.advance_block`: blocks of
+    :data:`ENSEMBLE_BLOCK` runs side by side (the string update vectorises over them), threads over
+    blocks (:func:`sim.scheme.advance_blocks`) when there are several; the last block is padded with
+    runs that never start.  Returns one trajectory per run; a run that stops stays stopped."""
+    runs = p_prev.shape[0]
+    n = setup.grid.n
     n_rec = setup.n_steps // setup.store_every + 2
-    # blocks of ENSEMBLE_BLOCK runs side by side (the string update vectorises over them),
-    # threads over blocks; the last block is padded with runs that never start
     per = min(ENSEMBLE_BLOCK, runs)
     blocks = -(-runs // per)
     slots = blocks * per
@@ -543,20 +530,21 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
 
     total_levels = setup.n_steps + 1
     k = 0
-    chunk = max(CHUNK, total_levels // 20)
+    chunk = max(CHUNK, total_levels // 20) if blocks > 1 else CHUNK
     while k < total_levels:
         k_stop = min(total_levels, k + chunk)
-        advance_blocks(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
-                       k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
-                       controller_uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out),
-                       blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value), setup.loop,
-                       blocked(mon), blocked(u_mean))
+        kernel = advance_blocks if blocks > 1 else advance_block_of_one
+        kernel(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
+               k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
+               uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out), blocked(sig_out),
+               blocked(step_out), blocked(counters), blocked(stop_value), setup.loop, blocked(mon),
+               blocked(u_mean), setup.src_space, setup.src_time)
         k = k_stop
         if progress is not None:
             progress(k / total_levels)
         if np.all(status[:runs] != STATUS_OK):
             break
-    return Ensemble(tuple(
-        _trajectory(setup, params_list[j], p_out[j], v_out[j], sig_out[j], step_out[j], int(counters[j, 0]),
-                    int(status[j]), int(counters[j, 1]), float(stop_value[j]), mon[j], u_mean[j])
-        for j in range(runs)))
+    return [_trajectory(setup, params_list[j], p_out[j], v_out[j], sig_out[j], step_out[j], int(counters[j, 0]),
+                        int(status[j]), int(counters[j, 1]), float(stop_value[j]), mon[j], u_mean[j])
+            for j in range(runs)]
+

@@ -49,12 +49,13 @@ allowed to know it (``uses_d``), then the one-sided slope of those accelerations
 p_t'(s,t): (p_t'(s,t^k) - p_t'(s,t^{k-1})) / dt (first order, no model needed; on the
 first step, where no previous value exists, the model estimate).
 
-Implementations: :func:`advance` (numba, compiled once and cached on disk), its
-ensemble form :func:`advance_block` (runs side by side so that the string update
-vectorises over them, the same operations per run, so bitwise the same results)
-with :func:`advance_blocks` (threads over blocks), and :func:`run_numpy_reference`,
-a straightforward per-step numpy loop used to cross-check the compiled kernel and
-as the benchmark baseline.
+Implementation: one compiled step kernel, :func:`advance_block` (numba, compiled once and
+cached on disk): a block of runs side by side, so that the string update
+(:func:`string_step`, the package's one string step; the fast-Nussbaum method of
+:mod:`sim.fast` takes it too) vectorises over them; a single run is a block of one, an
+ensemble many blocks in threads (:func:`advance_blocks`), so an ensemble's run j is
+bitwise the single run.  :func:`run_numpy_reference` is a straightforward per-step numpy
+loop used to cross-check the compiled kernel and as the benchmark baseline.
 """
 
 from __future__ import annotations
@@ -80,8 +81,8 @@ from .controller import (
 from .grid import Grid
 
 __all__ = ["SIGNALS", "MODEL", "DIFFERENCE", "STATUS_OK", "STATUS_BARRIER", "STATUS_NONFINITE", "STATUS_STIFF",
-           "stability_limit", "StabilityError", "ControllerStiffnessError", "advance", "advance_block",
-           "advance_blocks", "run_numpy_reference",
+           "stability_limit", "StabilityError", "ControllerStiffnessError", "advance_block",
+           "advance_blocks", "string_step", "tip_data", "run_numpy_reference",
            "semi_discrete_matrices"]
 
 #: Scalar signals recorded at every stored instant, in column order.
@@ -178,7 +179,7 @@ def _source(src_space: NDArray[np.float64], src_time: NDArray[np.float64], i: in
 
 @njit(cache=True)
 def _scheme_coefficients(m: float, c: float, T: float, M: float, dz: float, dt: float) -> tuple:
-    """The constants of one step, shared by :func:`advance` and :func:`advance_block`.
+    """The constants of one step, shared by every kernel that takes the scheme's step.
 
     Interior update p+ = a_side (p_{i+1} + p_{i-1}) + a_mid p_i - a_prev p-_i (+ dt^2 f_i inv_int);
     tip update with the lumped mass M + m dz/2 and damping c dz/2 (see the module docstring).
@@ -199,225 +200,106 @@ def _scheme_coefficients(m: float, c: float, T: float, M: float, dz: float, dt: 
     inv_tip = 1.0 / (mass_tip + 0.5 * damp_tip * dt)
     coef_tip = mass_tip - 0.5 * damp_tip * dt
     return (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
-            a_side, a_mid, a_prev, inv_tip, coef_tip)
+            a_side, a_mid, a_prev, inv_tip, coef_tip, T, c, dz)
 
 
 @njit(cache=True)
-def advance(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
-            k_start: int, k_stop: int, final: bool,
-            plant: NDArray[np.float64], consts: NDArray[np.float64], free: bool, pddot_mode: int,
-            uses_d: bool, d_arr: NDArray[np.float64], src_space: NDArray[np.float64],
-            src_time: NDArray[np.float64], store_every: int,
-            p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
-            step_out: NDArray[np.int64], counters: NDArray[np.int64],
-            scratch: NDArray[np.float64], loop: int, mon: NDArray[np.float64],
-            u_mean_out: NDArray[np.float64]) -> int:  # pragma: no cover - compiled
-    """Advance one trajectory over the levels k = k_start .. k_stop - 1.
+def string_step(W: NDArray[np.float64], im: int, ic: int, inn: int, force: NDArray[np.float64], co: tuple,
+                src_space: NDArray[np.float64], src_time: NDArray[np.float64], k: int,
+                total: NDArray[np.float64]) -> None:  # pragma: no cover - compiled
+    """The leapfrog step p^{k+1} of (1)-(3) for K runs side by side: the one string step of the package.
 
-    State (mutated in place): ``p_prev`` = p^{k-1}, ``p_curr`` = p^k, ``ctrl`` =
-    [ub, x, ub'_prev, x'_prev, p_t'(s)_prev, have_prev, the five measurements at t^{k-1}]
-    (:data:`sim.controller.CTRL_SIZE`), advanced by the ``loop``'s integrator
-    (:func:`sim.controller.advance_controller`).  ``plant`` = [m, c, T, M, dz, dt].
-    ``mon`` accumulates the monitors of every level (:func:`sim.controller.monitor_level`);
-    ``u_mean_out[r]`` is the exact mean of the applied input over the interval from the
-    previous stored instant to row r's (:func:`sim.controller.close_interval`).
-    Each level's record (p^k, v^k, SIGNALS) is written to row counters[0] of the
-    outputs when k is a multiple of ``store_every``; a run that stops, and the
-    last level when ``final``, always leaves its last good record stored.
-    counters = [records stored, event level, last stored level].  ``scratch``
-    (:func:`scratch_size`) carries the previous level's velocity and record between calls.
-    Returns STATUS_OK, STATUS_BARRIER (|p(s,t^k)| >= B: the control law is
-    undefined there), STATUS_NONFINITE (record k not finite) or STATUS_STIFF (the sampled
-    loop's explicit step is beyond its limit at level k; nothing of level k is recorded).
+    ``W[im]``, ``W[ic]``, ``W[inn]`` = p^{k-1}, p^k, p^{k+1}, each (n+1, K) (runs on the last axis,
+    so that the loops over runs vectorise; indexed in place, no views per step); ``force[j]`` the
+    tip force u + d of run j at t^k (the tip equation (3) adds the string's pull -T p'(s) and, with
+    a distributed load, its half cell); ``co`` = :func:`_scheme_coefficients`.  ``src_space``
+    (Q, n+1), ``src_time`` (Q, levels): the distributed load f = sum_q src_space[q] src_time[q]
+    shared by the runs (Q = 0: none).  ``total[j]`` receives the sum of run j's new level (its
+    finiteness is the kernels' check).
     """
-    m = plant[0]
-    c = plant[1]
-    T = plant[2]
-    M = plant[3]
-    dz = plant[4]
-    dt = plant[5]
-    B = consts[6]
-    uM = consts[5]
-    n = p_curr.shape[0] - 1
-    (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
-     a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
-    src_coef = dt2 * inv_int
+    mass_tip = co[0]
+    dt2 = co[2]
+    inv_dz = co[3]
+    inv_int = co[9]
+    a_side = co[10]
+    a_mid = co[11]
+    a_prev = co[12]
+    inv_tip = co[13]
+    coef_tip = co[14]
+    T = co[15]
+    n = W.shape[1] - 1
+    K = W.shape[2]
     has_src = src_space.shape[0] > 0
-    # d p_tt'(s,t) / du of the model-based estimate: (3/(2 dz)) / (M + m dz/2)
-    beta_model = 3.0 * inv_2dz * inv_mass_tip
-    # work buffers: three rotating levels, two velocity and two record buffers
-    w0 = scratch[0:n + 1]
-    w1 = scratch[n + 1:2 * n + 2]
-    w2 = scratch[2 * n + 2:3 * n + 3]
-    vb0 = scratch[3 * n + 3:4 * n + 4]
-    vb1 = scratch[4 * n + 4:5 * n + 5]
-    rb0 = scratch[5 * n + 5:5 * n + 5 + N_SIGNALS]
-    rb1 = scratch[5 * n + 5 + N_SIGNALS:5 * n + 5 + 2 * N_SIGNALS]
-    for i in range(n + 1):
-        w0[i] = p_prev[i]
-        w1[i] = p_curr[i]
-    pm = w0      # p^{k-1}
-    pc = w1      # p^k
-    pn = w2      # p^{k+1}
-    v = vb1      # v^k (being computed)
-    v_prev = vb0  # v^{k-1} (kept from the previous call in vb0)
-    rec = rb1
-    rec_prev = rb0
-    have_prev_rec = k_start > 0
-    prev_stored = counters[2] == k_start - 1
-    status = STATUS_OK
-    parity = 0
-    # levels until the next stored one (k_start % store_every == 0 stores at once)
-    countdown = (store_every - k_start % store_every) % store_every
-    if free:
-        for j in range(6, N_SIGNALS):
-            rb0[j] = 0.0
-            rb1[j] = 0.0
-    for k in range(k_start, k_stop):
-        if not free and not abs(pc[n]) < B:
-            status = STATUS_BARRIER
-            counters[1] = k
-            break
-        ub = ctrl[0]
-        x = ctrl[1]
-        u = 0.0 if free else uM * math.tanh(ub / uM)
-        dk = d_arr[k]
-        # string: p^{k+1}
-        pn[0] = 0.0
-        total = 0.0
+    for j in range(K):
+        W[inn, 0, j] = 0.0
+        total[j] = 0.0
+    if K == 1 and not has_src:
+        # one run: the same operations without the loop over runs (whose set-up would cost more than them)
+        acc = 0.0
         for i in range(1, n):
-            val = a_side * (pc[i + 1] + pc[i - 1]) + a_mid * pc[i] - a_prev * pm[i]
-            if has_src:
-                val += src_coef * _source(src_space, src_time, i, k)
-            pn[i] = val
-            total += val
-        force = u + dk - T * (pc[n] - pc[n - 1]) * inv_dz
-        if has_src:
-            force += 0.5 * dz * _source(src_space, src_time, n, k)
-        pn[n] = (dt2 * force + 2.0 * mass_tip * pc[n] - coef_tip * pm[n]) * inv_tip
-        total += pn[n]
-        for i in range(n + 1):
-            v[i] = (pn[i] - pm[i]) * inv_2dt
-        y1 = pc[n]
-        y2 = v[n]
-        w = (3.0 * pc[n] - 4.0 * pc[n - 1] + pc[n - 2]) * inv_2dz
-        wd = (3.0 * v[n] - 4.0 * v[n - 1] + v[n - 2]) * inv_2dz
-        # model accelerations of the last three nodes (semi-discrete (1) and (3))
-        i = n - 2
-        acc0 = T * (pc[i + 1] - 2.0 * pc[i] + pc[i - 1]) * inv_dz2 - c * v[i]
-        i = n - 1
-        acc1 = T * (pc[i + 1] - 2.0 * pc[i] + pc[i - 1]) * inv_dz2 - c * v[i]
-        if has_src:
-            acc0 += _source(src_space, src_time, n - 2, k)
-            acc1 += _source(src_space, src_time, n - 1, k)
-        acc0 *= inv_m
-        acc1 *= inv_m
-        f_tip = u - T * (pc[n] - pc[n - 1]) * inv_dz - damp_tip * v[n]
-        if uses_d:
-            f_tip += dk
-        if has_src:
-            f_tip += 0.5 * dz * _source(src_space, src_time, n, k)
-        acc2 = f_tip * inv_mass_tip
-        wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) * inv_2dz
-        if pddot_mode == DIFFERENCE and ctrl[5] > 0.5:
-            wdd = (wd - ctrl[4]) / dt
-            beta = 0.0
-        else:
-            wdd = wdd_model
-            beta = beta_model
-        rec[0] = y1
-        rec[1] = y2
-        rec[2] = w
-        rec[3] = wd
-        rec[4] = wdd
-        rec[5] = dk
-        if not free:
-            rec[6] = ub
-            rec[7] = x
-            out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u, consts)
-            for j in range(len(out)):
-                rec[8 + j] = out[j]
-        finite = math.isfinite(total)
-        for j in range(N_SIGNALS):
-            if not math.isfinite(rec[j]):
-                finite = False
-        if not finite:
-            status = STATUS_NONFINITE
-            counters[1] = k
-            break
-        if not free:
-            if not advance_controller(ctrl, mon, out, (y1, y2, w, wd, wdd - beta * u), beta, dt, k * dt, k,
-                                      consts, loop, wd):
-                status = STATUS_STIFF
-                counters[1] = k
-                break
-        monitor_level(mon, y1, u, ub, x, rec[20], rec[18], rec[23], dt, uM, B, consts[7], free)
-        if countdown == 0:
-            countdown = store_every - 1
-            r = counters[0]
-            for i in range(n + 1):
-                p_out[r, i] = pc[i]
-                v_out[r, i] = v[i]
-            for j in range(N_SIGNALS):
-                sig_out[r, j] = rec[j]
-            u_mean_out[r] = close_interval(mon, rec[U_COLUMN], k)
-            step_out[r] = k
-            counters[0] = r + 1
-            counters[2] = k
-            prev_stored = True
-        else:
-            countdown -= 1
-            prev_stored = False
-        have_prev_rec = True
-        # rotate: (p^{k-1}, p^k, p^{k+1}) <- (p^k, p^{k+1}, p^{k-1}); v and record buffers swap
-        tmp = pm
-        pm = pc
-        pc = pn
-        pn = tmp
-        tmp = v_prev
-        v_prev = v
-        v = tmp
-        tmp = rec_prev
-        rec_prev = rec
-        rec = tmp
-        parity = 1 - parity
-    # here (pm, v_prev, rec_prev) is the last good record, (pm, pc) the state
-    if (status != STATUS_OK or final) and have_prev_rec and not prev_stored:
-        r = counters[0]
-        for i in range(n + 1):
-            p_out[r, i] = pm[i]
-            v_out[r, i] = v_prev[i]
-        for j in range(N_SIGNALS):
-            sig_out[r, j] = rec_prev[j]
-        last = counters[1] - 1 if status != STATUS_OK else k_stop - 1
-        u_mean_out[r] = close_interval(mon, rec_prev[U_COLUMN], last)
-        step_out[r] = last
-        counters[0] = r + 1
-        counters[2] = last
-    for i in range(n + 1):
-        p_prev[i] = pm[i]
-        p_curr[i] = pc[i]
-    # keep the previous level's velocity and record in their fixed slots for the next call
-    if parity == 1:
-        for i in range(n + 1):
-            vb0[i] = v_prev[i]
-        for j in range(N_SIGNALS):
-            rb0[j] = rec_prev[j]
-    return status
+            val = a_side * (W[ic, i + 1, 0] + W[ic, i - 1, 0]) + a_mid * W[ic, i, 0] - a_prev * W[im, i, 0]
+            W[inn, i, 0] = val
+            acc += val
+        total[0] = acc
+    else:
+        for i in range(1, n):
+            f = dt2 * inv_int * _source(src_space, src_time, i, k) if has_src else 0.0
+            for j in range(K):
+                val = a_side * (W[ic, i + 1, j] + W[ic, i - 1, j]) + a_mid * W[ic, i, j] - a_prev * W[im, i, j]
+                if has_src:
+                    val += f
+                W[inn, i, j] = val
+                total[j] += val
+    tip_load = 0.5 * co[17] * _source(src_space, src_time, n, k) if has_src else 0.0
+    for j in range(K):
+        f_tip = force[j] + tip_load - T * (W[ic, n, j] - W[ic, n - 1, j]) * inv_dz
+        W[inn, n, j] = (dt2 * f_tip + 2.0 * mass_tip * W[ic, n, j] - coef_tip * W[im, n, j]) * inv_tip
+        total[j] += W[inn, n, j]
 
 
 @njit(cache=True)
-def _store_record(p_src: NDArray[np.float64], v_src: NDArray[np.float64], rec_src: NDArray[np.float64], j: int,
+def tip_data(W: NDArray[np.float64], ic: int, V: NDArray[np.float64], iv: int, j: int,
+             co: tuple) -> tuple:  # pragma: no cover - compiled
+    """What the controller measures of run j at one level: p = W[ic] and p_t = V[iv], each (n+1, K).
+
+    Returns (y1, y2, w, wd, acc0, acc1, spring, damping): y1 = p(s), y2 = p_t(s) (7), w = p'(s) and
+    wd = p_t'(s) by the second-order one-sided difference, acc0 and acc1 the semi-discrete
+    accelerations (1) of nodes n-2 and n-1 (no distributed load), spring = T (p_n - p_{n-1}) / dz and
+    damping = (c dz/2) p_t(s), the string's pull and its half cell's damping in the tip equation (3)
+    (the tip accelerates at (u + d - spring - damping) / (M + m dz/2)).
+    """
+    inv_dz2 = co[4]
+    inv_2dz = co[5]
+    inv_m = co[7]
+    inv_dz = co[3]
+    damp_tip = co[1]
+    T = co[15]
+    c = co[16]
+    n = W.shape[1] - 1
+    y1 = W[ic, n, j]
+    y2 = V[iv, n, j]
+    w = (3.0 * W[ic, n, j] - 4.0 * W[ic, n - 1, j] + W[ic, n - 2, j]) * inv_2dz
+    wd = (3.0 * V[iv, n, j] - 4.0 * V[iv, n - 1, j] + V[iv, n - 2, j]) * inv_2dz
+    i = n - 2
+    acc0 = (T * (W[ic, i + 1, j] - 2.0 * W[ic, i, j] + W[ic, i - 1, j]) * inv_dz2 - c * V[iv, i, j]) * inv_m
+    i = n - 1
+    acc1 = (T * (W[ic, i + 1, j] - 2.0 * W[ic, i, j] + W[ic, i - 1, j]) * inv_dz2 - c * V[iv, i, j]) * inv_m
+    return y1, y2, w, wd, acc0, acc1, T * (W[ic, n, j] - W[ic, n - 1, j]) * inv_dz, damp_tip * V[iv, n, j]
+
+
+@njit(cache=True)
+def _store_record(W: NDArray[np.float64], ip: int, V: NDArray[np.float64], REC: NDArray[np.float64], iv: int, j: int,
                   level: int, p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
                   step_out: NDArray[np.int64], counters: NDArray[np.int64], mon: NDArray[np.float64],
                   u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
+    """Store run j's record of ``level``: p = W[ip], p_t = V[iv], the signals REC[iv, j]."""
     r = counters[j, 0]
-    u_mean_out[j, r] = close_interval(mon[j], rec_src[j, U_COLUMN], level)
-    for i in range(p_src.shape[0]):
-        p_out[j, r, i] = p_src[i, j]
-        v_out[j, r, i] = v_src[i, j]
+    u_mean_out[j, r] = close_interval(mon[j], REC[iv, j, U_COLUMN], level)
+    for i in range(W.shape[1]):
+        p_out[j, r, i] = W[ip, i, j]
+        v_out[j, r, i] = V[iv, i, j]
     for q in range(N_SIGNALS):
-        sig_out[j, r, q] = rec_src[j, q]
+        sig_out[j, r, q] = REC[iv, j, q]
     step_out[j, r] = level
     counters[j, 0] = r + 1
     counters[j, 2] = level
@@ -430,15 +312,29 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                   uses_d: bool, d_arr: NDArray[np.float64], store_every: int, p_out: NDArray[np.float64],
                   v_out: NDArray[np.float64], sig_out: NDArray[np.float64], step_out: NDArray[np.int64],
                   counters: NDArray[np.int64], stop_value: NDArray[np.float64], loop: int, mon: NDArray[np.float64],
-                  u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
-    """:func:`advance` for a block of K trajectories stored side by side (no distributed load).
+                  u_mean_out: NDArray[np.float64], src_space: NDArray[np.float64],
+                  src_time: NDArray[np.float64]) -> None:  # pragma: no cover
+    """Advance a block of K trajectories over the levels k = k_start .. k_stop - 1: the simulator's kernel.
 
-    The levels are ``W[rot[0]]`` = p^{k-1}, ``W[rot[1]]`` = p^k (each (n+1, K), trajectories on
-    the last axis so that the string update vectorises over them); ``V[rot[3]]`` and
-    ``REC[rot[3]]`` hold the previous level's velocity and record.  Every operation on one
-    trajectory is the one :func:`advance` performs, in the same order, so the results are
-    identical to single runs.  Trajectories whose ``status`` is not STATUS_OK are not advanced
-    (their columns are still computed, and ignored).
+    A single run is a block of one (:func:`sim.run.simulate`); an ensemble is many blocks
+    (:func:`advance_blocks`).  The levels are ``W[rot[0]]`` = p^{k-1}, ``W[rot[1]]`` = p^k (each
+    (n+1, K), trajectories on the last axis so that the string update vectorises over them);
+    ``V[rot[3]]`` and ``REC[rot[3]]`` hold the previous level's velocity and record; ``rot`` is
+    updated so that the next call continues.  Per trajectory j: ``ctrl[j]`` = [ub, x, ub'_prev,
+    x'_prev, p_t'(s)_prev, have_prev, the five measurements at t^{k-1}] (:data:`sim.controller.CTRL_SIZE`),
+    advanced by the ``loop``'s integrator (:func:`sim.controller.advance_controller`); ``plant`` =
+    [m, c, T, M, dz, dt]; ``mon[j]`` accumulates the monitors of every level
+    (:func:`sim.controller.monitor_level`); ``u_mean_out[j, r]`` is the exact mean of the applied
+    input over the interval from the previous stored instant to row r's
+    (:func:`sim.controller.close_interval`).  Each level's record (p^k, v^k, SIGNALS) is written to
+    row counters[j, 0] of the outputs when k is a multiple of ``store_every``; a run that stops, and
+    the last level when ``final``, always leaves its last good record stored.  counters[j] =
+    [records stored, event level, last stored level].  ``status[j]`` becomes STATUS_BARRIER
+    (|p(s,t^k)| >= B: the control law is undefined there; ``stop_value[j]`` = |p(s,t^k)|),
+    STATUS_NONFINITE (record k not finite) or STATUS_STIFF (the sampled loop's explicit step is
+    beyond its limit at level k; nothing of level k is recorded); trajectories whose status is not
+    STATUS_OK are not advanced (their columns are still computed, and ignored).  ``src_space``,
+    ``src_time``: an optional distributed load shared by the block (:func:`string_step`).
     """
     m = plant[0]
     c = plant[1]
@@ -450,14 +346,20 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
     uM = consts[5]
     n = W.shape[1] - 1
     K = W.shape[2]
-    (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
-     a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
+    co = _scheme_coefficients(m, c, T, M, dz, dt)
+    inv_2dt = co[6]
+    inv_2dz = co[5]
+    inv_mass_tip = co[8]
+    inv_m = co[7]
+    has_src = src_space.shape[0] > 0
+    # d p_tt'(s,t) / du of the model-based estimate: (3/(2 dz)) / (M + m dz/2)
     beta_model = 3.0 * inv_2dz * inv_mass_tip
     ia = rot[0]
     ib = rot[1]
     ic = rot[2]
     iv = rot[3]
     u = np.zeros(K)
+    force = np.zeros(K)
     total = np.zeros(K)
     have_prev = np.zeros(K, dtype=np.bool_)
     prev_stored = np.zeros(K, dtype=np.bool_)
@@ -470,63 +372,48 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                 for g in range(6, N_SIGNALS):
                     REC[q, j, g] = 0.0
     countdown = (store_every - k_start % store_every) % store_every
+    # levels W[ia] = p^{k-1}, W[ib] = p^k, W[ic] = p^{k+1}; V[iv], REC[iv] the previous level's velocity
+    # and record, V[jv], REC[jv] this level's (indexed in place: no views per step)
     for k in range(k_start, k_stop):
-        pm = W[ia]
-        pc = W[ib]
-        pn = W[ic]
-        vp = V[iv]
-        v = V[1 - iv]
-        recp = REC[iv]
-        rec = REC[1 - iv]
+        jv = 1 - iv
         active = 0
         for j in range(K):
             if status[j] != STATUS_OK:
                 continue
-            if not free and not abs(pc[n, j]) < B:
+            if not free and not abs(W[ib, n, j]) < B:
                 status[j] = STATUS_BARRIER
                 counters[j, 1] = k
-                stop_value[j] = abs(pc[n, j])
+                stop_value[j] = abs(W[ib, n, j])
                 if have_prev[j] and not prev_stored[j]:
-                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
+                    _store_record(W, ia, V, REC, iv, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon,
+                                  u_mean_out)
                 continue
             active += 1
             u[j] = 0.0 if free else uM * math.tanh(ctrl[j, 0] / uM)
+            force[j] = u[j] + d_arr[j, k]
         if active == 0:
             break
-        for j in range(K):
-            pn[0, j] = 0.0
-            total[j] = 0.0
-        for i in range(1, n):
-            for j in range(K):
-                pn[i, j] = a_side * (pc[i + 1, j] + pc[i - 1, j]) + a_mid * pc[i, j] - a_prev * pm[i, j]
-        for i in range(1, n):
-            for j in range(K):
-                total[j] += pn[i, j]
-        for j in range(K):
-            force = u[j] + d_arr[j, k] - T * (pc[n, j] - pc[n - 1, j]) * inv_dz
-            pn[n, j] = (dt2 * force + 2.0 * mass_tip * pc[n, j] - coef_tip * pm[n, j]) * inv_tip
-            total[j] += pn[n, j]
-        for i in range(n + 1):
-            for j in range(K):
-                v[i, j] = (pn[i, j] - pm[i, j]) * inv_2dt
+        string_step(W, ia, ib, ic, force, co, src_space, src_time, k, total)
+        if K == 1:
+            for i in range(n + 1):
+                V[jv, i, 0] = (W[ic, i, 0] - W[ia, i, 0]) * inv_2dt
+        else:
+            for i in range(n + 1):
+                for j in range(K):
+                    V[jv, i, j] = (W[ic, i, j] - W[ia, i, j]) * inv_2dt
         store_now = countdown == 0
         for j in range(K):
             if status[j] != STATUS_OK:
                 continue
             dk = d_arr[j, k]
-            y1 = pc[n, j]
-            y2 = v[n, j]
-            w = (3.0 * pc[n, j] - 4.0 * pc[n - 1, j] + pc[n - 2, j]) * inv_2dz
-            wd = (3.0 * v[n, j] - 4.0 * v[n - 1, j] + v[n - 2, j]) * inv_2dz
-            i = n - 2
-            acc0 = T * (pc[i + 1, j] - 2.0 * pc[i, j] + pc[i - 1, j]) * inv_dz2 - c * v[i, j]
-            i = n - 1
-            acc1 = T * (pc[i + 1, j] - 2.0 * pc[i, j] + pc[i - 1, j]) * inv_dz2 - c * v[i, j]
-            acc0 *= inv_m
-            acc1 *= inv_m
-            f_tip = u[j] - T * (pc[n, j] - pc[n - 1, j]) * inv_dz - damp_tip * v[n, j]
+            y1, y2, w, wd, acc0, acc1, spring, damping = tip_data(W, ib, V, jv, j, co)
+            f_tip = u[j] - spring - damping
             if uses_d:
                 f_tip += dk
+            if has_src:
+                acc0 += _source(src_space, src_time, n - 2, k) * inv_m
+                acc1 += _source(src_space, src_time, n - 1, k) * inv_m
+                f_tip += 0.5 * dz * _source(src_space, src_time, n, k)
             acc2 = f_tip * inv_mass_tip
             wdd_model = (3.0 * acc2 - 4.0 * acc1 + acc0) * inv_2dz
             if pddot_mode == DIFFERENCE and ctrl[j, 5] > 0.5:
@@ -535,29 +422,30 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
             else:
                 wdd = wdd_model
                 beta = beta_model
-            rec[j, 0] = y1
-            rec[j, 1] = y2
-            rec[j, 2] = w
-            rec[j, 3] = wd
-            rec[j, 4] = wdd
-            rec[j, 5] = dk
+            REC[jv, j, 0] = y1
+            REC[jv, j, 1] = y2
+            REC[jv, j, 2] = w
+            REC[jv, j, 3] = wd
+            REC[jv, j, 4] = wdd
+            REC[jv, j, 5] = dk
             ub = ctrl[j, 0]
             x = ctrl[j, 1]
             if not free:
-                rec[j, 6] = ub
-                rec[j, 7] = x
+                REC[jv, j, 6] = ub
+                REC[jv, j, 7] = x
                 out = control_law_given_u(y1, y2, w, wd, wdd, ub, x, u[j], consts)
                 for g in range(len(out)):
-                    rec[j, 8 + g] = out[g]
+                    REC[jv, j, 8 + g] = out[g]
             finite = math.isfinite(total[j])
             for g in range(N_SIGNALS):
-                if not math.isfinite(rec[j, g]):
+                if not math.isfinite(REC[jv, j, g]):
                     finite = False
             if not finite:
                 status[j] = STATUS_NONFINITE
                 counters[j, 1] = k
                 if have_prev[j] and not prev_stored[j]:
-                    _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
+                    _store_record(W, ia, V, REC, iv, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon,
+                                  u_mean_out)
                 continue
             if not free:
                 if not advance_controller(ctrl[j], mon[j], out, (y1, y2, w, wd, wdd - beta * u[j]), beta, dt,
@@ -565,12 +453,13 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
                     status[j] = STATUS_STIFF
                     counters[j, 1] = k
                     if have_prev[j] and not prev_stored[j]:
-                        _store_record(pm, vp, recp, j, k - 1, p_out, v_out, sig_out, step_out, counters, mon,
-                                      u_mean_out)
+                        _store_record(W, ia, V, REC, iv, j, k - 1, p_out, v_out, sig_out, step_out, counters,
+                                      mon, u_mean_out)
                     continue
-            monitor_level(mon[j], y1, u[j], ub, x, rec[j, 20], rec[j, 18], rec[j, 23], dt, uM, B, consts[7], free)
+            monitor_level(mon[j], y1, u[j], ub, x, REC[jv, j, 20], REC[jv, j, 18], REC[jv, j, 23], dt, uM, B,
+                          consts[7], free)
             if store_now:
-                _store_record(pc, v, rec, j, k, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
+                _store_record(W, ib, V, REC, jv, j, k, p_out, v_out, sig_out, step_out, counters, mon, u_mean_out)
                 prev_stored[j] = True
             else:
                 prev_stored[j] = False
@@ -583,12 +472,12 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
         ia = ib
         ib = ic
         ic = tmp
-        iv = 1 - iv
+        iv = jv
     if final:
         for j in range(K):
             if status[j] == STATUS_OK and have_prev[j] and not prev_stored[j]:
-                _store_record(W[ia], V[iv], REC[iv], j, k_stop - 1, p_out, v_out, sig_out, step_out, counters,
-                               mon, u_mean_out)
+                _store_record(W, ia, V, REC, iv, j, k_stop - 1, p_out, v_out, sig_out, step_out, counters, mon,
+                              u_mean_out)
     rot[0] = ia
     rot[1] = ib
     rot[2] = ic
@@ -602,17 +491,13 @@ def advance_blocks(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[
                    uses_d: bool, d_arr: NDArray[np.float64], store_every: int, p_out: NDArray[np.float64],
                    v_out: NDArray[np.float64], sig_out: NDArray[np.float64], step_out: NDArray[np.int64],
                    counters: NDArray[np.int64], stop_value: NDArray[np.float64], loop: int, mon: NDArray[np.float64],
-                   u_mean_out: NDArray[np.float64]) -> None:  # pragma: no cover
+                   u_mean_out: NDArray[np.float64], src_space: NDArray[np.float64],
+                   src_time: NDArray[np.float64]) -> None:  # pragma: no cover
     """:func:`advance_block` over the blocks (first axis of every argument but the shared ones), in threads."""
     for b in prange(W.shape[0]):
         advance_block(W[b], V[b], REC[b], rot[b], ctrl[b], status[b], k_start, k_stop, final, plant, consts, free,
                       pddot_mode, uses_d, d_arr[b], store_every, p_out[b], v_out[b], sig_out[b], step_out[b],
-                      counters[b], stop_value[b], loop, mon[b], u_mean_out[b])
-
-
-def scratch_size(n: int) -> int:
-    """Length of the work array :func:`advance` needs for a grid of n cells."""
-    return 5 * (n + 1) + 2 * N_SIGNALS
+                      counters[b], stop_value[b], loop, mon[b], u_mean_out[b], src_space, src_time)
 
 
 def initial_previous_level(p0: NDArray[np.float64], v0: NDArray[np.float64], a0: NDArray[np.float64],
@@ -667,7 +552,7 @@ def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64]
     is one vectorised numpy expression per step; the control law, the controller integrator of
     ``loop`` and the monitors are the kernels' own functions run as plain Python
     (:func:`pure_python`).  No distributed load and no stopping rule other than the barrier
-    check and the sampled loop's stiffness refusal: this is the cross-check of :func:`advance`
+    check and the sampled loop's stiffness refusal: this is the cross-check of :func:`advance_block`
     and the benchmark's baseline.  Returns the stored arrays and the monitors (``mon``).
     """
     m, c, T, M, dz, dt = (float(q) for q in plant)
@@ -725,3 +610,18 @@ def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64]
         vs[k] = v
         p_prev, p_curr = p_curr, p_next
     return {"signals": records, "p": ps, "pdot": vs, "mon": mon}
+
+
+@njit(cache=True)
+def advance_block_of_one(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[np.float64],
+                         rot: NDArray[np.int64], ctrl: NDArray[np.float64], status: NDArray[np.int64], k_start: int,
+                         k_stop: int, final: bool, plant: NDArray[np.float64], consts: NDArray[np.float64],
+                         free: bool, pddot_mode: int, uses_d: bool, d_arr: NDArray[np.float64], store_every: int,
+                         p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
+                         step_out: NDArray[np.int64], counters: NDArray[np.int64], stop_value: NDArray[np.float64],
+                         loop: int, mon: NDArray[np.float64], u_mean_out: NDArray[np.float64],
+                         src_space: NDArray[np.float64], src_time: NDArray[np.float64]) -> None:  # pragma: no cover
+    """:func:`advance_blocks` for a single block, without the thread pool (a single run)."""
+    advance_block(W[0], V[0], REC[0], rot[0], ctrl[0], status[0], k_start, k_stop, final, plant, consts, free,
+                  pddot_mode, uses_d, d_arr[0], store_every, p_out[0], v_out[0], sig_out[0], step_out[0],
+                  counters[0], stop_value[0], loop, mon[0], u_mean_out[0], src_space, src_time)

@@ -138,7 +138,7 @@ def test_stability_limit_is_enforced_with_the_limit_in_the_message() -> None:
 def test_instability_above_the_limit_is_real() -> None:
     """The limit is not conservative: a step slightly above it blows up (compiled kernel called directly)."""
     from sim.controller import CTRL_SIZE, LOOP_SAMPLED, initial_monitors
-    from sim.scheme import STATUS_NONFINITE, advance, scratch_size
+    from sim.scheme import N_SIGNALS, STATUS_NONFINITE, STATUS_OK, advance_block
     grid = sim.Grid(1.0, 0.05)
     limit = stability_limit(grid, PF["m"], PF["T"], PF["M"])
     dt = 1.02 * limit
@@ -147,11 +147,17 @@ def test_instability_above_the_limit_is_real() -> None:
     p = np.concatenate([[0.0], 1e-3 * rng.standard_normal(n)])
     steps = 200000
     plant = np.array([PF["m"], 0.0, PF["T"], PF["M"], grid.dz, dt])
-    out_p = np.zeros((3, n + 1))
-    status = advance(p.copy(), p.copy(), np.zeros(CTRL_SIZE), 0, steps, True, plant, np.ones(10), True, 0, False,
-                     np.zeros(steps), np.zeros((0, n + 1)), np.zeros((0, steps)), steps, out_p, out_p.copy(),
-                     np.zeros((3, 25)), np.zeros(3, dtype=np.int64), np.array([0, -1, -1]),
-                     np.zeros(scratch_size(n)), LOOP_SAMPLED, initial_monitors(), np.zeros(3))
+    levels = np.zeros((3, n + 1, 1))
+    levels[0, :, 0] = p
+    levels[1, :, 0] = p
+    status = np.array([STATUS_OK])
+    out_p = np.zeros((1, 3, n + 1))
+    advance_block(levels, np.zeros((2, n + 1, 1)), np.zeros((2, 1, N_SIGNALS)), np.array([0, 1, 2, 0]),
+                  np.zeros((1, CTRL_SIZE)), status, 0, steps, True, plant, np.ones(10), True, 0, False,
+                  np.zeros((1, steps)), steps, out_p, out_p.copy(), np.zeros((1, 3, N_SIGNALS)),
+                  np.zeros((1, 3), dtype=np.int64), np.array([[0, -1, -1]]), np.full(1, np.nan), LOOP_SAMPLED,
+                  initial_monitors()[None], np.zeros((1, 3)), np.zeros((0, n + 1)), np.zeros((0, steps)))
+    status = int(status[0])
     assert status == STATUS_NONFINITE
 
 
