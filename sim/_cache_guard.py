@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-COMPILED_SOURCES = ("_gamma2.py", "control.py", "controller.py", "scheme.py", "fastcycle.py", "fast.py")
+COMPILED_SOURCES = ("_gamma2.py", "control.py", "controller.py", "scheme.py", "fastcycle.py", "fast.py", "brute.py")
 
 
 def sources_digest(package_dir: Path) -> str:
