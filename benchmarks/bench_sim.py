@@ -37,6 +37,7 @@ import numba
 import sim
 from sim.controller import LOOPS
 from sim.run import _initial_state, _prepare
+from sim.settings import SimSettings
 from sim.scheme import run_numpy_reference
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
 
@@ -56,12 +57,11 @@ def best_of(repeat: int, func: Callable[[], Any]) -> tuple[float, float, Any]:
 
 def numpy_baseline(t_end: float, loop: str) -> tuple[float, dict[str, Any]]:
     """Wall time of the pure numpy loop over the whole run (levels 0 .. t_end/dt)."""
-    setup = _prepare(PAPER_PLANT, PAPER_GAINS, free=False, omega_x=TAME["omega_x"], t_end=t_end, dt=DT,
-                     dz=0.05, store_every=1, controller_uses_d=False, pddot_estimate="model", source=None,
-                     loop=loop)
+    setup = _prepare(PAPER_PLANT, PAPER_GAINS, SimSettings(omega_x=TAME["omega_x"], t_end=t_end, dt=DT, dz=0.05,
+                                                           store_every=1, loop=loop), free=False, source=None)
     d = 0.1 * np.sin(2 * np.arange(setup.n_steps + 1) * DT)
     p_prev, p_curr, ctrl = _initial_state(setup, PAPER_PLANT, free=False, p0=TAME["p0"], pdot0=None,
-                                          x0=0.0, ub0=0.0, d0=0.0, uses_d=False)
+                                          x0=0.0, ub0=0.0, d0=0.0)
     w0 = time.perf_counter()
     out = run_numpy_reference(p_prev, p_curr, ctrl, setup.n_steps + 1, setup.plant_arr, setup.consts.as_array(),
                               False, 0, False, d, LOOPS[loop])

@@ -2,7 +2,7 @@
 
 Public API::
 
-    from sim import simulate, simulate_ensemble, Disturbance, Trajectory, Grid
+    from sim import simulate, simulate_ensemble, SimSettings, Disturbance, Trajectory, Grid
     from sim.monitors import compute_monitors
     from sim.converge import convergence_study
 
@@ -31,8 +31,9 @@ from .run import (  # noqa: E402
                   simulate_ensemble,
 )
 from .scheme import ControllerStiffnessError, StabilityError, stability_limit  # noqa: E402
+from .settings import SimSettings  # noqa: E402
 from .trajectory import Trajectory  # noqa: E402
 
-__all__ = ["simulate", "simulate_ensemble", "Disturbance", "DistributedLoad", "Ensemble", "Trajectory",
+__all__ = ["simulate", "simulate_ensemble", "SimSettings", "Disturbance", "DistributedLoad", "Ensemble", "Trajectory",
            "Grid", "GridError", "SimulationError", "StabilityError", "ControllerStiffnessError", "stability_limit",
            "paper_disturbance", "paper_initial_deflection", "DEFAULT_T_END", "DEFAULT_X0", "DEFAULT_UB0"]

@@ -60,7 +60,7 @@ def _fast_verdict(coarse: FastRun, fine: FastRun, rtol: float) -> tuple[bool, di
     tc, tf = coarse.trajectory, fine.trajectory
     same_stop = tc.stop_reason == tf.stop_reason
     stop_gap = abs(tc.stop_time - tf.stop_time)
-    stop_ok = same_stop and stop_gap <= rtol * max(tc.stop_time, float(tc.parameters["dt"]))
+    stop_ok = same_stop and stop_gap <= rtol * max(tc.stop_time, tc.made_with[2].dt)
     converged = bool(stop_ok and diffs["tip"] <= rtol and coarse.checks.averaging_assumptions_hold
                      and fine.checks.averaging_assumptions_hold)
     problems = []

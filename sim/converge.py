@@ -175,7 +175,7 @@ def _run_summary(traj: Trajectory) -> dict[str, Any]:
             "max_abs_u", "max_abs_ub", "x_min", "x_max", "u_sign_changes", "saturated_fraction", "loop",
             "phase_resolved", "max_phase_step", "growth_resolved", "max_growth_step")
     out = {k: mon[k] for k in keep}
-    out.update({"dt": traj.parameters["dt"], "dz": traj.parameters["dz"]})
+    out.update({"dt": traj.made_with[2].dt, "dz": traj.made_with[2].dz})
     return out
 
 

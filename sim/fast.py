@@ -113,7 +113,8 @@ from .scheme import (
     string_step,
     tip_data,
 )
-from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory
+from .settings import SimSettings
+from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, Trajectory, recorded_gains
 
 __all__ = ["simulate_fast", "FastRun", "FastChecks", "STOP_SUBSTEPS", "QUADRATURE_NODES", "CHECK_LIMITS",
            "compare_runs", "MODES", "MAX_PHASE_STEP", "EXTRA"]
@@ -688,8 +689,8 @@ def compare_runs(coarse: FastRun, fine: FastRun) -> dict[str, float]:
     common = np.intersect1d(np.round(tc.t, 12), np.round(tf.t, 12))
     ic = np.searchsorted(np.round(tc.t, 12), common)
     jf = np.searchsorted(np.round(tf.t, 12), common)
-    B = float(tc.parameters["gains"]["B"]["float"])
-    uM = float(tc.parameters["gains"]["uM"]["float"])
+    gains = tc.made_with[1]
+    B, uM = float(gains.B), float(gains.uM)
     # interval means of the fine run over the coarse intervals: cumulative integrals at the common instants
     cum_c = _cumulative_input(tc)
     cum_f = _cumulative_input(tf)
@@ -787,9 +788,7 @@ def _simulate_once(plant: Plant, gains: Gains, *, t_end: float, dt: float, dz: f
     reason = {_OK: STOP_COMPLETED, _BARRIER: STOP_BARRIER, _NONFINITE: STOP_NONFINITE,
               _SUBSTEPS: STOP_SUBSTEPS}[int(status)]
     stop_time = n_steps * dt if status == _OK else stop_level * dt
-    gains_dict: dict[str, Any] = dict(gains.to_dict())
-    if omega_x is not None:
-        gains_dict["omega_x"] = {"exact": None, "float": wx}
+    gains_dict = recorded_gains(gains, omega_x)
     params = {
         "plant": plant.to_dict(), "gains": gains_dict, "omega_x": wx, "t_end": n_steps * dt, "dt": dt,
         "dz": grid.dz, "cells": n, "store_every": int(store_every), "free": False,
@@ -808,7 +807,10 @@ def _simulate_once(plant: Plant, gains: Gains, *, t_end: float, dt: float, dz: f
     traj = Trajectory(t=(step_out[:count] * dt).astype(np.float64), z=grid.z, p=p_out[:count].copy(),
                       pdot=v_out[:count].copy(),
                       signals=signals, parameters=params, stop_reason=reason, stop_time=float(stop_time), grid=grid,
-                      stop_value=float(tip_now) if status == _BARRIER else float("nan"))
+                      stop_value=float(tip_now) if status == _BARRIER else float("nan"), plant=plant, gains=gains,
+                      settings=SimSettings(t_end=n_steps * dt, dt=dt, dz=grid.dz, store_every=int(store_every),
+                                           omega_x=omega_x, controller_uses_d=bool(controller_uses_d),
+                                           loop="continuous"))
     steps = max(int(checks[11]), 1)
 
     def when(j: int) -> float | None:

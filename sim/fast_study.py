@@ -135,7 +135,7 @@ def _summary(run: FastRun) -> dict[str, Any]:
             return None
         return float(arr[int(np.searchsorted(tr.t, t - 1e-12))])
 
-    return {"dt": tr.parameters["dt"], "dz": tr.parameters["dz"], "stop_reason": tr.stop_reason,
+    return {"dt": tr.made_with[2].dt, "dz": tr.made_with[2].dz, "stop_reason": tr.stop_reason,
             "stop_time": tr.stop_time, "max_abs_tip": ch.max_abs_tip, "min_barrier_margin": ch.min_barrier_margin,
             "averaging_first_failed": ch.averaging_first_failed, "command_form_first": ch.command_form_first,
             "lock_first": ch.lock_first, "locked_steps": ch.locked_steps, "steps": ch.steps,

@@ -244,7 +244,7 @@ def discrete_energy(traj: Trajectory, plant: Plant) -> tuple[NDArray[np.float64]
     _require_every_level(traj)
     pf = plant.as_floats()
     grid = traj.grid
-    dt = float(traj.parameters["dt"])
+    dt = traj.made_with[2].dt
     mass = grid.weights * pf["m"]
     mass[-1] += pf["M"]
     dp = np.diff(traj.p, axis=0) / dt
@@ -285,7 +285,7 @@ def energy_balance(traj: Trajectory, plant: Plant) -> EnergyBalance:
     times, energy = discrete_energy(traj, plant)
     pf = plant.as_floats()
     grid = traj.grid
-    dt = float(traj.parameters["dt"])
+    dt = traj.made_with[2].dt
     damp = grid.weights * pf["c"]
     v = traj.pdot[1:-1]
     power_damping = -(v * v) @ damp
@@ -300,5 +300,5 @@ def energy_balance(traj: Trajectory, plant: Plant) -> EnergyBalance:
 
 
 def _require_every_level(traj: Trajectory) -> None:
-    if int(traj.parameters["store_every"]) != 1:
+    if traj.made_with[2].store_every != 1:
         raise ValueError("the discrete energy needs every time level: simulate with store_every=1")

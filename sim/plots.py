@@ -106,12 +106,12 @@ def paper_figures(controlled: Trajectory | None, free: Trajectory | None, direct
         written.append(path)
 
     if free is not None:
-        B = float(free.parameters["gains"]["B"]["float"])
+        B = float(free.made_with[1].B)
         save(surface_figure(free, "Fig. 2: deflection of the string under no control"), "fig2_deflection_free.png")
         save(boundary_figure(free, "Fig. 4: boundary deflection under no control", B), "fig4_boundary_free.png")
     if controlled is not None:
-        g = controlled.parameters["gains"]
-        B, uM = float(g["B"]["float"]), float(g["uM"]["float"])
+        g = controlled.made_with[1]
+        B, uM = float(g.B), float(g.uM)
         save(surface_figure(controlled, "Fig. 3: deflection of the string under the control"),
              "fig3_deflection_controlled.png")
         save(boundary_figure(controlled, "Fig. 5: boundary deflection under the control", B),

@@ -1,22 +1,12 @@
 """Run the closed loop (1)-(4), (12), (16), (18), (20)-(25), or the free string (u = 0).
 
 :func:`simulate` runs one initial condition, :func:`simulate_ensemble` many at
-once (compiled, parallel over trajectories).  What the paper leaves unstated is a
-parameter with a documented default, recorded in every result:
+once (compiled, parallel over trajectories).  Every option that is not the plant,
+the gains or the initial state is a :class:`sim.settings.SimSettings` (each default
+written there once, recorded in every result); the initial state's unstated parts:
 
-* ``omega_x`` (25): ``gains.omega_x`` (the paper preset's documented default 1);
 * ``x0`` = x(0) = 0 (N(0) = 0: the Nussbaum gain starts from zero and adapts);
-* ``ub0`` = ub(0) = 0 (the actuator starts at rest, u(0) = 0);
-* ``t_end`` = 20 s;
-* ``pddot_estimate`` = ``"model"``: p_tt'(s,t) in (20) from the semi-discrete model
-  without d (see :mod:`sim.scheme`); ``"difference"``: causal difference of p_t'(s,t);
-* ``controller_uses_d`` = False: the model-based estimate of p_tt'(s,t) does not
-  know d (True lets it use the true d(t), which no real controller has);
-* ``loop`` = ``"continuous"``: the controller states by the L-stable ROS2 step, an
-  approximation of the continuous-time closed loop; ``"sampled"``: the digital
-  implementation at the given dt, today's explicit AB2 update, refused with
-  :class:`sim.scheme.ControllerStiffnessError` where that step is unstable
-  (:mod:`sim.controller`).
+* ``ub0`` = ub(0) = 0 (the actuator starts at rest, u(0) = 0).
 
 The paper's Section IV supplies the rest: p(z,0) = 0.1 z, p_t(z,0) = 0,
 d(t) = 0.1 sin(2t), dz = 0.05, dt = 1e-4.
@@ -37,10 +27,9 @@ from stabcheck.model.params import Gains, Plant
 from .control import ControllerConstants, saturation
 from .controller import CTRL_SIZE, LOOPS, MONITOR_NAMES, initial_monitors
 from .grid import Grid
+from .settings import ENSEMBLE_STORE_EVERY, PADDOT_ESTIMATES, SimSettings, SimulationError
 from .monitors import compute_monitors
 from .scheme import (
-    DIFFERENCE,
-    MODEL,
     N_SIGNALS,
     SIGNALS,
     STATUS_BARRIER,
@@ -54,19 +43,17 @@ from .scheme import (
     initial_previous_level,
     model_acceleration,
 )
-from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, STOP_STIFF, Trajectory
+from .trajectory import STOP_BARRIER, STOP_COMPLETED, STOP_NONFINITE, STOP_STIFF, Trajectory, recorded_gains
 
 __all__ = ["Disturbance", "DistributedLoad", "simulate", "simulate_ensemble", "Ensemble",
            "SimulationError", "PADDOT_ESTIMATES", "DEFAULT_T_END", "DEFAULT_X0", "DEFAULT_UB0",
            "paper_initial_deflection", "paper_disturbance", "DEFAULT_LOOP", "LOOP_SCHEMES"]
 
-DEFAULT_T_END = 20.0
 DEFAULT_X0 = 0.0
 DEFAULT_UB0 = 0.0
-DEFAULT_DT = 1e-4
-DEFAULT_DZ = 0.05
-DEFAULT_STORE_EVERY = 10
-DEFAULT_LOOP = "continuous"
+#: the settings' defaults under their former names (each written once, in :class:`sim.settings.SimSettings`)
+DEFAULT_T_END = SimSettings.t_end
+DEFAULT_LOOP = SimSettings.loop
 #: what each loop's controller integrator is, recorded in every result
 LOOP_SCHEMES = {
     "continuous": "controller states (ub, x) by ROS2 (linearly implicit Rosenbrock, L-stable, order 2) with "
@@ -76,7 +63,6 @@ LOOP_SCHEMES = {
     "sampled_unchecked": "controller states (ub, x) by Adams-Bashforth 2 at the sampling step dt (explicit, "
                          "order 2), NOT checked against its stability limit",
 }
-PADDOT_ESTIMATES = {"model": MODEL, "difference": DIFFERENCE}
 #: steps per compiled call; the progress callback is called between chunks
 CHUNK = 20000
 #: runs advanced side by side in one block of an ensemble (a block's levels fit in the L1 cache)
@@ -85,10 +71,6 @@ ENSEMBLE_BLOCK = 32
 STATUS_PADDING = 3
 
 Progress = Callable[[float], None]
-
-
-class SimulationError(ValueError):
-    """The run cannot start: an inconsistent initial condition, disturbance or option."""
 
 
 @dataclass(frozen=True)
@@ -162,7 +144,10 @@ class DistributedLoad:
 
 @dataclass(frozen=True)
 class _Setup:
+    plant: Plant
+    gains: Gains
     grid: Grid
+    settings: SimSettings
     n_steps: int
     dt: float
     t_end: float
@@ -177,29 +162,16 @@ class _Setup:
     base_parameters: dict[str, Any] = field(default_factory=dict)
 
 
-def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t_end: float, dt: float,
-             dz: float, store_every: int, controller_uses_d: bool, pddot_estimate: str,
-             source: DistributedLoad | None, loop: str = DEFAULT_LOOP) -> _Setup:
+def _prepare(plant: Plant, gains: Gains, settings: SimSettings, *, free: bool,
+             source: DistributedLoad | None) -> _Setup:
     pf, gf = plant.as_floats(), gains.as_floats()
-    grid = Grid(pf["s"], dz)
-    if not (math.isfinite(dt) and dt > 0):
-        raise SimulationError(f"dt = {dt!r} must be a positive number")
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise SimulationError(f"t_end = {t_end!r} must be a positive number of seconds")
-    if int(store_every) != store_every or store_every < 1:
-        raise SimulationError(f"store_every = {store_every!r} must be a positive integer")
-    if pddot_estimate not in PADDOT_ESTIMATES:
-        raise SimulationError(f"pddot_estimate = {pddot_estimate!r}: choose one of "
-                              f"{', '.join(PADDOT_ESTIMATES)}")
-    if loop not in LOOPS:
-        raise SimulationError(f"loop = {loop!r}: choose one of {', '.join(LOOPS)}")
+    grid = Grid(pf["s"], settings.dz)
+    dt = settings.dt
     limit = check_stability(grid, pf["m"], pf["T"], pf["M"], dt)
-    n_steps = int(round(t_end / dt))
+    n_steps = settings.n_steps
     if n_steps < 1:
-        raise SimulationError(f"t_end = {t_end:g} is shorter than one step dt = {dt:g}")
-    wx = gf["omega_x"] if omega_x is None else float(omega_x)
-    if not (math.isfinite(wx) and wx > 0):
-        raise SimulationError(f"omega_x = {omega_x!r} must be a positive number (25)")
+        raise SimulationError(f"t_end = {settings.t_end:g} is shorter than one step dt = {dt:g}")
+    wx = gf["omega_x"] if settings.omega_x is None else float(settings.omega_x)
     consts = ControllerConstants(kappa=gf["kappa"], k1=gf["k1"], k2=gf["k2"], k3=gf["k3"], k4=gf["k4"],
                                  uM=gf["uM"], B=gf["B"], omega_x=wx, T=pf["T"], M=pf["M"])
     t_levels = np.arange(n_steps + 1) * dt
@@ -209,8 +181,7 @@ def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t
     else:
         src_space, src_time = source.arrays(grid, t_levels)
     plant_arr = np.array([pf["m"], pf["c"], pf["T"], pf["M"], grid.dz, dt])
-    gains_dict: dict[str, Any] = dict(gains.to_dict())
-    gains_dict["omega_x"] = {"exact": None, "float": wx} if omega_x is not None else gains_dict["omega_x"]
+    gains_dict = recorded_gains(gains, settings.omega_x)
     base = {
         "plant": plant.to_dict(),
         "gains": gains_dict,
@@ -219,22 +190,23 @@ def _prepare(plant: Plant, gains: Gains, *, free: bool, omega_x: float | None, t
         "dt": dt,
         "dz": grid.dz,
         "cells": grid.n,
-        "store_every": int(store_every),
+        "store_every": settings.store_every,
         "free": bool(free),
-        "controller_uses_d": bool(controller_uses_d),
-        "pddot_estimate": pddot_estimate,
+        "controller_uses_d": bool(settings.controller_uses_d),
+        "pddot_estimate": settings.pddot_estimate,
         "distributed_load": source is not None,
-        "loop": loop,
+        "loop": settings.loop,
         "scheme": "leapfrog (central in z and t, central damping), lumped tip mass with half cell; "
-                  + ("no controller" if free else LOOP_SCHEMES[loop]) + "; second order",
+                  + ("no controller" if free else LOOP_SCHEMES[settings.loop]) + "; second order",
         "stability_limit_dt": limit,
     }
-    return _Setup(grid, n_steps, dt, n_steps * dt, plant_arr, consts, PADDOT_ESTIMATES[pddot_estimate],
-                  src_space, src_time, limit, int(store_every), LOOPS[loop], base)
+    return _Setup(plant, gains, grid, settings, n_steps, dt, n_steps * dt, plant_arr, consts,
+                  PADDOT_ESTIMATES[settings.pddot_estimate], src_space, src_time, limit, settings.store_every,
+                  LOOPS[settings.loop], base)
 
 
 def _initial_state(setup: _Setup, plant: Plant, *, free: bool, p0: Any, pdot0: Any, x0: float, ub0: float,
-                   d0: float, uses_d: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+                   d0: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     grid = setup.grid
     p = grid.sample(paper_initial_deflection if p0 is None else p0, "p0 = p(z,0)")
     v = grid.sample((lambda z: np.zeros_like(z)) if pdot0 is None else pdot0, "pdot0 = p_t(z,0)")
@@ -303,7 +275,8 @@ def _trajectory(setup: _Setup, params: dict[str, Any], p_out, v_out, sig_out, st
                       pdot=v_out[:count].copy(), signals=signals, parameters=params,
                       stop_reason=reason, stop_time=float(stop_time), grid=setup.grid,
                       stop_value=abs(float(tip_now)) if status == STATUS_BARRIER else float("nan"),
-                      u_mean=u_mean[:count].copy(), step_monitors=step_monitors(mon))
+                      u_mean=u_mean[:count].copy(), step_monitors=step_monitors(mon), plant=setup.plant,
+                      gains=setup.gains, settings=setup.settings)
 
 
 def _refusal(setup: _Setup, traj: Trajectory) -> ControllerStiffnessError:
@@ -328,13 +301,13 @@ def _describe_initial(p0: Any, pdot0: Any) -> dict[str, str]:
     return {"p0": desc(p0, "0.1*z"), "pdot0": desc(pdot0, "0")}
 
 
-def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, pdot0: Any = None,
-             disturbance: Disturbance | None = None, omega_x: float | None = None,
-             x0: float = DEFAULT_X0, ub0: float = DEFAULT_UB0, t_end: float = DEFAULT_T_END,
-             dt: float = DEFAULT_DT, dz: float = DEFAULT_DZ, store_every: int = DEFAULT_STORE_EVERY,
-             controller_uses_d: bool = False, pddot_estimate: str = "model",
-             source: DistributedLoad | None = None, progress: Progress | None = None,
-             loop: str = DEFAULT_LOOP) -> Trajectory:
+def simulate(plant: Plant, gains: Gains, *, settings: SimSettings | None = None, free: bool = False,
+             p0: Any = None, pdot0: Any = None, disturbance: Disturbance | None = None,
+             x0: float = DEFAULT_X0, ub0: float = DEFAULT_UB0, source: DistributedLoad | None = None,
+             progress: Progress | None = None, omega_x: float | None = None, t_end: float | None = None,
+             dt: float | None = None, dz: float | None = None, store_every: int | None = None,
+             controller_uses_d: bool | None = None, pddot_estimate: str | None = None,
+             loop: str | None = None) -> Trajectory:
     """Simulate the string (1)-(3) with input (4) under the control law, or free (u = 0).
 
     The one place where the loop's controller integrator is chosen (``loop``); the string
@@ -345,6 +318,10 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
     plant, gains
         :class:`stabcheck.model.params.Plant` and :class:`stabcheck.model.params.Gains` (e.g. the ``paper``
         preset of Section IV).
+    settings
+        :class:`sim.settings.SimSettings` (default ``SimSettings()``: every default there); the
+        keywords ``omega_x``, ``t_end``, ``dt``, ``dz``, ``store_every``, ``controller_uses_d``,
+        ``pddot_estimate`` and ``loop`` change single fields of it (None keeps the field).
     free
         u = 0 (the paper's Figures 2 and 4) instead of the control law.
     p0, pdot0
@@ -380,20 +357,21 @@ def simulate(plant: Plant, gains: Gains, *, free: bool = False, p0: Any = None, 
     (|p(s,t)| >= B) or produces non-finite values stops there and says so in ``stop_reason``.
     Its ``step_monitors`` are accumulated at every level, whatever ``store_every``.
     """
-    setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
-                     store_every=store_every, controller_uses_d=controller_uses_d,
-                     pddot_estimate=pddot_estimate, source=source, loop=loop)
+    chosen = (settings or SimSettings()).with_(
+        omega_x=omega_x, t_end=t_end, dt=dt, dz=dz, store_every=store_every, controller_uses_d=controller_uses_d,
+        pddot_estimate=pddot_estimate, loop=loop)
+    setup = _prepare(plant, gains, chosen, free=free, source=source)
     disturbance = paper_disturbance(float(plant.D)) if disturbance is None else disturbance
     t_levels = np.arange(setup.n_steps + 1) * setup.dt
     d_arr = disturbance.sample(t_levels)
     p_prev, p_curr, ctrl = _initial_state(setup, plant, free=free, p0=p0, pdot0=pdot0, x0=float(x0),
-                                          ub0=float(ub0), d0=float(d_arr[0]), uses_d=controller_uses_d)
+                                          ub0=float(ub0), d0=float(d_arr[0]))
     params = dict(setup.base_parameters)
     params.update({"x0": float(x0), "ub0": float(ub0),
                    "disturbance": disturbance.to_dict() | {"within_plant_D": disturbance.bound <= float(plant.D)},
                    "initial_condition": _describe_initial(p0, pdot0)})
     traj = _run_blocks(setup, p_prev[None], p_curr[None], ctrl[None], d_arr[None], [params], free=free,
-                       uses_d=controller_uses_d, progress=progress)[0]
+                       progress=progress)[0]
     if traj.stop_reason == STOP_STIFF:
         raise _refusal(setup, traj)
     return traj
@@ -418,13 +396,14 @@ class Ensemble:
 
 
 def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArray[np.float64],
+                      settings: SimSettings | None = None,
                       pdot0s: Sequence[Any] | NDArray[np.float64] | None = None,
                       disturbances: Disturbance | Sequence[Disturbance] | None = None,
                       x0s: float | Sequence[float] = DEFAULT_X0, ub0s: float | Sequence[float] = DEFAULT_UB0,
-                      free: bool = False, omega_x: float | None = None, t_end: float = DEFAULT_T_END,
-                      dt: float = DEFAULT_DT, dz: float = DEFAULT_DZ, store_every: int = 1000,
-                      controller_uses_d: bool = False, pddot_estimate: str = "model",
-                      progress: Progress | None = None, loop: str = DEFAULT_LOOP) -> Ensemble:
+                      free: bool = False, progress: Progress | None = None, omega_x: float | None = None,
+                      t_end: float | None = None, dt: float | None = None, dz: float | None = None,
+                      store_every: int | None = None, controller_uses_d: bool | None = None,
+                      pddot_estimate: str | None = None, loop: str | None = None) -> Ensemble:
     """Advance many initial conditions of one design at once (compiled, threads over runs).
 
     Parameters
@@ -434,20 +413,22 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
     pdot0s, disturbances, x0s, ub0s
         initial velocities, :class:`Disturbance` objects, x(0) and ub(0): one value for all runs
         or one per run (defaults as :func:`simulate`).
-    free, omega_x, t_end, dt, dz, controller_uses_d, pddot_estimate, progress, loop
+    settings, free, omega_x, t_end, dt, dz, controller_uses_d, pddot_estimate, progress, loop
         as :func:`simulate`; a sampled run beyond its explicit step's limit stops there with
         ``stop_reason`` ``"explicit_step_refused"`` (a single run raises instead).
     store_every
-        store every k-th level (default 1000, every 0.1 s at dt = 1e-4, to bound memory).
+        store every k-th level (without ``settings``, default :data:`sim.settings.ENSEMBLE_STORE_EVERY`
+        = 1000, every 0.1 s at dt = 1e-4, to bound memory).
 
     Returns an :class:`Ensemble`; run j equals :func:`simulate` with the same arguments
     (the same compiled step) and stops on its own when it leaves the barrier's domain or
     blows up.
     """
 
-    setup = _prepare(plant, gains, free=free, omega_x=omega_x, t_end=t_end, dt=dt, dz=dz,
-                     store_every=store_every, controller_uses_d=controller_uses_d,
-                     pddot_estimate=pddot_estimate, source=None, loop=loop)
+    chosen = (settings or SimSettings(store_every=ENSEMBLE_STORE_EVERY)).with_(
+        omega_x=omega_x, t_end=t_end, dt=dt, dz=dz, store_every=store_every, controller_uses_d=controller_uses_d,
+        pddot_estimate=pddot_estimate, loop=loop)
+    setup = _prepare(plant, gains, chosen, free=free, source=None)
     runs = len(p0s)
     if runs < 1:
         raise SimulationError("simulate_ensemble needs at least one initial condition")
@@ -477,18 +458,18 @@ def simulate_ensemble(plant: Plant, gains: Gains, *, p0s: Sequence[Any] | NDArra
         d_arr[j] = dist.sample(t_levels)
         p_prev[j], p_curr[j], ctrl[j] = _initial_state(setup, plant, free=free, p0=p0s[j], pdot0=pdots[j],
                                                        x0=float(x0_list[j]), ub0=float(ub0_list[j]),
-                                                       d0=float(d_arr[j, 0]), uses_d=controller_uses_d)
+                                                       d0=float(d_arr[j, 0]))
         params = dict(setup.base_parameters)
         params.update({"x0": float(x0_list[j]), "ub0": float(ub0_list[j]),
                        "disturbance": dist.to_dict() | {"within_plant_D": dist.bound <= float(plant.D)},
                        "initial_condition": _describe_initial(p0s[j], pdots[j]), "ensemble_index": j})
         params_list.append(params)
     return Ensemble(tuple(_run_blocks(setup, p_prev, p_curr, ctrl, d_arr, params_list, free=free,
-                                      uses_d=controller_uses_d, progress=progress)))
+                                      progress=progress)))
 
 
 def _run_blocks(setup: _Setup, p_prev: NDArray[np.float64], p_curr: NDArray[np.float64], ctrl: NDArray[np.float64],
-                d_arr: NDArray[np.float64], params_list: Sequence[dict[str, Any]], *, free: bool, uses_d: bool,
+                d_arr: NDArray[np.float64], params_list: Sequence[dict[str, Any]], *, free: bool,
                 progress: Progress | None) -> list[Trajectory]:
     """Run R initial states ((R, n+1) levels p^{-1}, p^0, (R, CTRL_SIZE) controller states, (R, levels)
     disturbances) through the one kernel :func:`sim.scheme.advance_block`: blocks of
@@ -536,8 +517,8 @@ def _run_blocks(setup: _Setup, p_prev: NDArray[np.float64], p_curr: NDArray[np.f
         kernel = advance_blocks if blocks > 1 else advance_block_of_one
         kernel(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
                k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
-               uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out), blocked(sig_out),
-               blocked(step_out), blocked(counters), blocked(stop_value), setup.loop, blocked(mon),
+               setup.settings.controller_uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out),
+               blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value), setup.loop, blocked(mon),
                blocked(u_mean), setup.src_space, setup.src_time)
         k = k_stop
         if progress is not None:

@@ -12,9 +12,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from stabcheck.files import atomic_write
+from stabcheck.model.params import GAIN_FIELDS, PLANT_FIELDS, Gains, Plant
 
 from .grid import Grid
 from .scheme import SIGNALS
+from .settings import SimSettings
 
 __all__ = ["Trajectory", "NPZ_SIGNALS", "STOP_COMPLETED", "STOP_BARRIER", "STOP_NONFINITE", "STOP_STIFF"]
 
@@ -56,12 +58,16 @@ class Trajectory:
 
         In the free case (u = 0) the controller is off and all controller signals are 0.
         Every signal is also an attribute: ``traj.u``, ``traj.gamma2``, ...
+    ``plant``, ``gains``, ``settings``
+        the :class:`stabcheck.model.params.Plant`, :class:`stabcheck.model.params.Gains` and
+        :class:`sim.settings.SimSettings` the run was made with (objects; ``omega`` is the
+        omega_x it used, the settings' or else the gains').
     ``parameters`` : dict
-        everything the run depends on: plant, gains, omega_x, x0, ub0, t_end, dt, dz,
-        store_every, free, controller_uses_d, pddot_estimate, the disturbance and its
-        bound (with ``within_plant_D``: whether that bound is at most the plant's D of
-        Assumption 1, which the proof's constants use), the initial condition, the scheme
-        and its stability limit.
+        the same and everything else the run depends on, JSON-ready (what ``.npz`` files
+        record): plant, gains, omega_x, x0, ub0, t_end, dt, dz, store_every, free,
+        controller_uses_d, pddot_estimate, the disturbance and its bound (with
+        ``within_plant_D``: whether that bound is at most the plant's D of Assumption 1, which
+        the proof's constants use), the initial condition, the scheme and its stability limit.
     ``stop_reason``, ``stop_time``
         ``"completed"`` (``stop_time`` = t_end), ``"left_barrier_domain"`` (|p(s,t)| >= B
         at ``stop_time``; the control law is undefined there, so the run stops) or
@@ -92,6 +98,9 @@ class Trajectory:
     stop_value: float = float("nan")
     u_mean: NDArray[np.float64] | None = None
     step_monitors: dict[str, Any] = field(default_factory=dict)
+    plant: Plant | None = None
+    gains: Gains | None = None
+    settings: SimSettings | None = None
 
     def __getattr__(self, name: str) -> NDArray[np.float64]:
         signals = self.__dict__.get("signals")
@@ -107,6 +116,19 @@ class Trajectory:
     @property
     def free(self) -> bool:
         return bool(self.parameters["free"])
+
+    @property
+    def made_with(self) -> tuple[Plant, Gains, SimSettings]:
+        """(plant, gains, settings) of a simulated run; a trajectory built by hand records none."""
+        if self.plant is None or self.gains is None or self.settings is None:
+            raise AttributeError("this trajectory was not made by the simulator: it records no plant, gains or "
+                                 "settings")
+        return self.plant, self.gains, self.settings
+
+    @property
+    def omega(self) -> float:
+        """The omega_x (25) the run used: the settings', else the gains'."""
+        return float(self.parameters["omega_x"])
 
     @property
     def completed(self) -> bool:
@@ -164,9 +186,40 @@ class Trajectory:
                 signals["u"] = np.array(data["u_sample"])
             z = np.array(data["z"])
             params = meta["parameters"]
+            plant, gains, settings = _objects(params)
             return cls(t=np.array(data["t"]), z=z, p=np.array(data["p"]), pdot=np.array(data["pdot"]),
                        signals=signals, parameters=params, stop_reason=meta["stop_reason"],
                        stop_time=float(meta["stop_time"]),
                        stop_value=float("nan") if meta.get("stop_value") is None else float(meta["stop_value"]),
                        u_mean=u_mean, step_monitors=meta.get("step_monitors", {}),
-                       grid=Grid(float(params["plant"]["s"]["float"]), float(params["dz"])))
+                       grid=Grid(float(plant.s), settings.dz), plant=plant, gains=gains, settings=settings)
+
+
+def recorded_gains(gains: Gains, omega_x: float | None) -> dict[str, Any]:
+    """The gains as a run's ``parameters`` record them: a run with its own omega_x records that one
+    (as a float, ``exact`` None) and keeps the gains' own under ``design_omega_x``."""
+    record: dict[str, Any] = dict(gains.to_dict())
+    if omega_x is not None:
+        record["design_omega_x"] = record["omega_x"]
+        record["omega_x"] = {"exact": None, "float": float(omega_x)}
+    return record
+
+
+def _exact(entry: dict[str, Any]) -> Any:
+    """A recorded parameter: its exact rational where recorded, else its float."""
+    return entry["exact"] if entry.get("exact") is not None else entry["float"]
+
+
+def _objects(params: dict[str, Any]) -> tuple[Plant, Gains, SimSettings]:
+    """The plant, gains and settings that a trajectory's ``parameters`` record."""
+    plant = Plant(**{k: _exact(params["plant"][k]) for k in PLANT_FIELDS})
+    recorded = params["gains"]
+    overridden = recorded["omega_x"].get("exact") is None
+    own = {**recorded, "omega_x": recorded.get("design_omega_x", recorded["omega_x"])}
+    gains = Gains(**{k: _exact(own[k]) for k in GAIN_FIELDS})
+    settings = SimSettings(t_end=float(params["t_end"]), dt=float(params["dt"]), dz=float(params["dz"]),
+                           store_every=int(params["store_every"]),
+                           omega_x=float(params["omega_x"]) if overridden else None,
+                           controller_uses_d=bool(params["controller_uses_d"]),
+                           pddot_estimate=str(params["pddot_estimate"]), loop=str(params.get("loop", "sampled")))
+    return plant, gains, settings

@@ -91,7 +91,7 @@ def section_simulation(ctx: Context) -> Section:
     names = [p.name for p in written]
     figs = "\n".join(f"![{n}](figures/{n})" for n in names)
     rows = [_monitor_row("free (u = 0)", m_free), _monitor_row("continuous-time loop", m_ctrl),
-            _monitor_row(f"sampled at Δt = {_fmt(sampled.parameters['dt'])}, stiffness unchecked", m_samp)]
+            _monitor_row(f"sampled at Δt = {_fmt(sampled.made_with[2].dt)}, stiffness unchecked", m_samp)]
     sig = sampled.signals   # the control law at the initial state: the same whichever method follows
     first = {name: float(sig[name][0]) for name in ("gamma2", "v3", "dgamma2_dy2", "epsbar", "xdot")}
     omega_x = float(gains.omega_x)
@@ -119,7 +119,7 @@ def section_simulation(ctx: Context) -> Section:
             + f"Verdict, continuous-time loop: {m_ctrl['verdict']}\n\nVerdict, free string: {m_free['verdict']}\n\n"
             + "**The sampled implementation** (explicit controller update at every step): "
             + (f"refused as a simulation of a well-posed digital loop: {refusal}. " if refusal else "")
-            + f"Run regardless at Δt = {_fmt(sampled.parameters['dt'])}, it reads: {m_samp['verdict']} "
+            + f"Run regardless at Δt = {_fmt(sampled.made_with[2].dt)}, it reads: {m_samp['verdict']} "
             "(not converged in Δt or Δz; see the convergence section).\n\n"
             + why + "\n\n"
             + "The paper's Figures 2-7 for the continuous-time loop, with the Nussbaum state and gain:\n\n"
@@ -372,7 +372,7 @@ def section_claims(ctx: Context) -> Section:
          f"{sim_['continuous']['method']}; converged under refinement: "
          f"**{'yes' if sim_['continuous']['converged'] else 'no'}**): max |p(s,t)| = "
          f"{_fmt(ctrl['max_abs_boundary_deflection'])}, first breach {_fmt(ctrl['first_breach_time'])} s. "
-         f"The sampled implementation at Δt = {_fmt(r['sim:controlled'].parameters['dt'])} (stiffness unchecked): "
+         f"The sampled implementation at Δt = {_fmt(r['sim:controlled'].made_with[2].dt)} (stiffness unchecked): "
          f"first breach {_fmt(sim_['sampled_unchecked']['first_breach_time'])} s, not converged. "
          f"{breaches} of {len(sens)} variants (continuous-time loop) of the unstated ωx, x(0), ub(0), p̈′ "
          "estimate reach B "

@@ -19,9 +19,8 @@ where it exists, the dt, dz ladder otherwise.  The simulator provides none yet.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,6 +29,7 @@ from numpy.typing import NDArray
 from sim import (
     Disturbance,
     GridError,
+    SimSettings,
     SimulationError,
     StabilityError,
     Trajectory,
@@ -83,61 +83,18 @@ class Resolution:
 
 
 @dataclass(frozen=True)
-class RunSettings:
-    """The simulator options of a validation run (see :func:`sim.simulate`).
+class RunSettings(SimSettings):
+    """The simulator options of a validation run: :class:`sim.settings.SimSettings` (every default
+    there) with the loops a user may choose (:data:`LOOPS`).
 
     ``omega_x`` None means the gains' omega_x.  The stored spacing is ``dt * store_every``.
     """
 
-    t_end: float = 20.0
-    dt: float = 1e-4
-    dz: float = 0.05
-    store_every: int = 10
-    omega_x: float | None = None
-    controller_uses_d: bool = False
-    pddot_estimate: str = "model"
-    #: the simulator's loop (:func:`sim.simulate`): "continuous" (the controller states by the L-stable
-    #: ROS2 step: the continuous-time loop where dt resolves it) or "sampled" (the digital
-    #: implementation at dt, refused beyond its stability limit)
-    loop: str = "continuous"
-
-    def __post_init__(self) -> None:
-        if self.loop not in LOOPS:
-            raise ValueError(f"RunSettings.loop = {self.loop!r}: choose one of {', '.join(LOOPS)}")
-        for name in ("t_end", "dt", "dz"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"RunSettings.{name} = {value!r} must be a positive number")
-        if int(self.store_every) != self.store_every or self.store_every < 1:
-            raise ValueError(f"RunSettings.store_every = {self.store_every!r} must be a positive integer")
-
-    @property
-    def spacing(self) -> float:
-        """The interval between stored instants [s]."""
-        return self.dt * self.store_every
-
-    def level(self, k: int) -> RunSettings:
-        """Refinement level k: dt and dz divided by 2^k, ``store_every`` times 2^k (same stored instants)."""
-        if k < 0:
-            raise ValueError(f"a refinement level is >= 0, got {k}")
-        f = 2 ** k
-        return replace(self, dt=self.dt / f, dz=self.dz / f, store_every=self.store_every * f)
-
-    def refined(self) -> RunSettings:
-        """Level 1: dt and dz halved (the stored instants kept)."""
-        return self.level(1)
+    allowed_loops = LOOPS
 
     def omega(self, design: Design) -> float:
         """The omega_x the run uses: this setting, else the gains'."""
         return float(design.gains.omega_x) if self.omega_x is None else float(self.omega_x)
-
-    def simulator_kwargs(self) -> dict[str, Any]:
-        return {"t_end": self.t_end, "dt": self.dt, "dz": self.dz, "store_every": self.store_every,
-                "omega_x": self.omega_x, "controller_uses_d": self.controller_uses_d,
-                "pddot_estimate": self.pddot_estimate, "loop": self.loop}
-
-    def to_dict(self) -> dict[str, Any]:
-        return dict(self.simulator_kwargs())
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,8 +167,7 @@ def _inputs(design: Design, case: Case, t_end: float) -> dict[str, Any]:
 
 def simulate_case(design: Design, case: Case, settings: RunSettings) -> Run:
     """One closed-loop run of ``case`` (:func:`sim.simulate`); the simulator's refusals propagate."""
-    traj = simulate(design.plant, design.gains, **_inputs(design, case, settings.t_end),
-                    **settings.simulator_kwargs())
+    traj = simulate(design.plant, design.gains, settings=settings, **_inputs(design, case, settings.t_end))
     return Run(traj, settings, settings.omega(design))
 
 
@@ -222,8 +178,7 @@ def simulate_cases(design: Design, cases: Sequence[Case], settings: RunSettings)
     inputs = [_inputs(design, c, settings.t_end) for c in cases]
     ens = simulate_ensemble(design.plant, design.gains, p0s=[i["p0"] for i in inputs],
                             pdot0s=[i["pdot0"] for i in inputs], disturbances=[i["disturbance"] for i in inputs],
-                            x0s=[i["x0"] for i in inputs], ub0s=[i["ub0"] for i in inputs],
-                            **settings.simulator_kwargs())
+                            x0s=[i["x0"] for i in inputs], ub0s=[i["ub0"] for i in inputs], settings=settings)
     omega = settings.omega(design)
     return [Run(traj, settings, omega) for traj in ens.trajectories]
 

@@ -14,6 +14,7 @@ import sim
 from sim.controller import LOOP_SAMPLED, LOOPS, MONITOR_NAMES
 from sim.monitors import JSON_KEYS, compute_monitors
 from sim.run import _initial_state, _prepare
+from sim.settings import SimSettings
 from sim.scheme import SIGNALS, run_numpy_reference
 from sim.trajectory import Trajectory
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
@@ -211,11 +212,11 @@ def test_monitors_count_sign_changes_and_saturation() -> None:
 
 # ---------------------------------------------------------------- compiled vs numpy, ensembles
 def _reference(free: bool, t_end: float, **kwargs):
-    setup = _prepare(PAPER_PLANT, PAPER_GAINS, free=free, omega_x=kwargs.get("omega_x"), t_end=t_end, dt=1e-4,
-                     dz=0.05, store_every=1, controller_uses_d=False, pddot_estimate="model", source=None)
+    setup = _prepare(PAPER_PLANT, PAPER_GAINS, SimSettings(omega_x=kwargs.get("omega_x"), t_end=t_end, dt=1e-4,
+                                                           dz=0.05, store_every=1), free=free, source=None)
     d = 0.1 * np.sin(2 * np.arange(setup.n_steps + 1) * 1e-4)
     p_prev, p_curr, ctrl = _initial_state(setup, PAPER_PLANT, free=free, p0=kwargs.get("p0"), pdot0=None,
-                                          x0=kwargs.get("x0", 0.0), ub0=0.0, d0=0.0, uses_d=False)
+                                          x0=kwargs.get("x0", 0.0), ub0=0.0, d0=0.0)
     return run_numpy_reference(p_prev, p_curr, ctrl, setup.n_steps + 1, setup.plant_arr, setup.consts.as_array(),
                                free, 0, False, d, kwargs.get("loop", LOOP_SAMPLED))
 
