@@ -241,15 +241,8 @@ def _macro_run(p_m1: NDArray[np.float64], p_0: NDArray[np.float64], v_0: NDArray
 
     Returns (status, stop level, records stored, |p(s)| at the stop).
     """
-    m = plant[0]
-    c = plant[1]
-    T = plant[2]
-    M = plant[3]
-    dz = plant[4]
-    dt = plant[5]
-    uM = consts[5]
-    B = consts[6]
-    omega_x = consts[7]
+    m, c, T, M, dz, dt = plant[0], plant[1], plant[2], plant[3], plant[4], plant[5]
+    uM, B, omega_x = consts[5], consts[6], consts[7]
     n = p_0.shape[0] - 1
     co = _scheme_coefficients(m, c, T, M, dz, dt)
     mass_tip = co[0]

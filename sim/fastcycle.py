@@ -175,22 +175,10 @@ def plant_data(y1: float, y2: float, w: float, wd: float, ac0: float, ac1: float
 
 @njit(cache=True)
 def _fast_point(ub: float, pd: NDArray[np.float64], consts: NDArray[np.float64]) -> tuple:
-    """u, eta, v3, mu, eps_bar, x', S' of (4), (9), (20), (21), (23), (25), (*) at one command."""
-    kappa = consts[0]
-    k4 = consts[4]
-    uM = consts[5]
-    omega_x = consts[7]
-    T = consts[8]
-    M = consts[9]
-    u = uM * math.tanh(ub / uM)
-    tr = u / uM
-    eta = 1.0 - tr * tr
-    v3 = u - pd[8]
-    wdd = pd[4] + pd[5] * u
-    mu = pd[10] * (u - T * pd[2]) + M * pd[9] * pd[1] + M * pd[11] * pd[3] + M * pd[12] * wdd
-    epsbar = eta * kappa * ub + mu / M - k4 * v3 / M - pd[7] / M - pd[10] * pd[10] * v3 / (2.0 * M)
-    xdot = omega_x * M * v3 * epsbar
-    sdot = -kappa * ub * v3 - ub * (pd[13] * u + pd[14])
+    """u, eta, v3, mu, eps_bar, x', S' of (4), (9), (20), (21), (23), (25), (*) at one command
+    (:func:`_shifted_point` unshifted, and S')."""
+    u, eta, v3, mu, epsbar, xdot, _ = _shifted_point(ub, pd, consts, 0.0, 0.0)
+    sdot = -consts[0] * ub * v3 - ub * (pd[13] * u + pd[14])
     return u, eta, v3, mu, epsbar, xdot, sdot
 
 

@@ -37,7 +37,6 @@ from .scheme import (
     STATUS_OK,
     STATUS_STIFF,
     ControllerStiffnessError,
-    advance_block_of_one,
     advance_blocks,
     check_stability,
     initial_previous_level,
@@ -514,12 +513,11 @@ def _run_blocks(setup: _Setup, p_prev: NDArray[np.float64], p_curr: NDArray[np.f
     chunk = max(CHUNK, total_levels // 20) if blocks > 1 else CHUNK
     while k < total_levels:
         k_stop = min(total_levels, k + chunk)
-        kernel = advance_blocks if blocks > 1 else advance_block_of_one
-        kernel(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
-               k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
-               setup.settings.controller_uses_d, blocked(d_b), setup.store_every, blocked(p_out), blocked(v_out),
-               blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value), setup.loop, blocked(mon),
-               blocked(u_mean), setup.src_space, setup.src_time)
+        advance_blocks(levels, velocities, records, rot, blocked(ctrl_b), blocked(status), k, k_stop,
+                       k_stop == total_levels, setup.plant_arr, setup.consts.as_array(), free, setup.pddot_mode,
+                       setup.settings.controller_uses_d, blocked(d_b), setup.store_every, blocked(p_out),
+                       blocked(v_out), blocked(sig_out), blocked(step_out), blocked(counters), blocked(stop_value),
+                       setup.loop, blocked(mon), blocked(u_mean), setup.src_space, setup.src_time)
         k = k_stop
         if progress is not None:
             progress(k / total_levels)

@@ -336,14 +336,8 @@ def advance_block(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[n
     STATUS_OK are not advanced (their columns are still computed, and ignored).  ``src_space``,
     ``src_time``: an optional distributed load shared by the block (:func:`string_step`).
     """
-    m = plant[0]
-    c = plant[1]
-    T = plant[2]
-    M = plant[3]
-    dz = plant[4]
-    dt = plant[5]
-    B = consts[6]
-    uM = consts[5]
+    m, c, T, M, dz, dt = plant[0], plant[1], plant[2], plant[3], plant[4], plant[5]
+    B, uM = consts[6], consts[5]
     n = W.shape[1] - 1
     K = W.shape[2]
     co = _scheme_coefficients(m, c, T, M, dz, dt)
@@ -611,17 +605,3 @@ def run_numpy_reference(p_prev: NDArray[np.float64], p_curr: NDArray[np.float64]
         p_prev, p_curr = p_curr, p_next
     return {"signals": records, "p": ps, "pdot": vs, "mon": mon}
 
-
-@njit(cache=True)
-def advance_block_of_one(W: NDArray[np.float64], V: NDArray[np.float64], REC: NDArray[np.float64],
-                         rot: NDArray[np.int64], ctrl: NDArray[np.float64], status: NDArray[np.int64], k_start: int,
-                         k_stop: int, final: bool, plant: NDArray[np.float64], consts: NDArray[np.float64],
-                         free: bool, pddot_mode: int, uses_d: bool, d_arr: NDArray[np.float64], store_every: int,
-                         p_out: NDArray[np.float64], v_out: NDArray[np.float64], sig_out: NDArray[np.float64],
-                         step_out: NDArray[np.int64], counters: NDArray[np.int64], stop_value: NDArray[np.float64],
-                         loop: int, mon: NDArray[np.float64], u_mean_out: NDArray[np.float64],
-                         src_space: NDArray[np.float64], src_time: NDArray[np.float64]) -> None:  # pragma: no cover
-    """:func:`advance_blocks` for a single block, without the thread pool (a single run)."""
-    advance_block(W[0], V[0], REC[0], rot[0], ctrl[0], status[0], k_start, k_stop, final, plant, consts, free,
-                  pddot_mode, uses_d, d_arr[0], store_every, p_out[0], v_out[0], sig_out[0], step_out[0],
-                  counters[0], stop_value[0], loop, mon[0], u_mean_out[0], src_space, src_time)
