@@ -346,13 +346,24 @@ def field_42_counterexample(point: Point, a: sp.Expr, b: sp.Expr) -> str:
             f"= {float(slack):.4g} < 0")
 
 
-def pair_row(name: str) -> ProofStep:
-    """The checker's (48)-(49) in one mode: (42) holds with its (tau2, tau3) for every field and plant."""
+def _mode_row(name: str, what: str,
+              row: Callable[[str, checker.ConditionSet, str], ProofStep]) -> ProofStep:
+    """``row(name, cset, step)`` for the checker's mode ``name``, its step named "checker {name}: {what}";
+    a row that fails where the checker has no such mode."""
     cset = checker.CONDITION_SETS.get(name)
-    step = f"checker {name}: C, y in (48)-(49)"
+    step = f"checker {name}: {what}"
     if cset is None:
         return ProofStep(step, f"the checker has a mode {name}", Findings(certified=False), "no such mode",
                          "conditions.CONDITION_SETS lacks it.")
+    return row(name, cset, step)
+
+
+def pair_row(name: str) -> ProofStep:
+    """The checker's (48)-(49) in one mode: (42) holds with its (tau2, tau3) for every field and plant."""
+    return _mode_row(name, "C, y in (48)-(49)", _pair_row)
+
+
+def _pair_row(name: str, cset: checker.ConditionSet, step: str) -> ProofStep:
     sufficient, tight = pair_certificate()
     mode, value = _on_plants(lambda p: pair_42(cset, p))
     printed = condition_quantities()
@@ -458,11 +469,10 @@ def omega_certificate() -> tuple[bool, bool]:
 
 def omega_row(name: str) -> ProofStep:
     """The checker's varpi coefficient omega in one mode: |Hc| <= varpi Hb for every field and plant."""
-    cset = checker.CONDITION_SETS.get(name)
-    step = f"checker {name}: omega in varpi"
-    if cset is None:
-        return ProofStep(step, f"the checker has a mode {name}", Findings(certified=False), "no such mode",
-                         "conditions.CONDITION_SETS lacks it.")
+    return _mode_row(name, "omega in varpi", _omega_row)
+
+
+def _omega_row(name: str, cset: checker.ConditionSet, step: str) -> ProofStep:
     sufficient, tight = omega_certificate()
     mode, value = _on_plants(cset.varpi_coefficient)
     point_text = ""
