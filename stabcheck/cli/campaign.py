@@ -17,7 +17,7 @@ from stabcheck.campaign.spec import SpecError, load_spec
 from stabcheck.campaign.store import Store
 from stabcheck.campaign.summary import CampaignSummary, StoreStatus, store_status, summarise
 from stabcheck.campaign.tasks import prepare
-from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, overrides_from, print_json
+from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, format_number, overrides_from, print_json
 from stabcheck.cli.progress import Progress
 from stabcheck.files import check_output_dir
 from stabcheck.report.campaign_figures import plot_campaign
@@ -193,13 +193,6 @@ def render_status(status: StoreStatus) -> str:
     return "\n".join(lines)
 
 
-def _fmt(x: Any) -> str:
-    if x is None:
-        return "-"
-    x = float(x)
-    return f"{x:.4g}" if math.isfinite(x) else str(x)
-
-
 def render_summary(summary: CampaignSummary) -> str:
     st = summary.status
     lines = [render_status(st).split("\nspec:")[0], ""]
@@ -210,10 +203,11 @@ def render_summary(summary: CampaignSummary) -> str:
     lines.append("runs by stop reason: " + ", ".join(f"{k} {v}" for k, v in summary.stop_reasons.items()))
     b = summary.breach
     lines.append(f"constraint breached (|p(s,t)| >= B): {b.breached} of {b.runs} runs ({100 * b.fraction:.1f} %); "
-                 f"breach time min {_fmt(b.earliest)} s, median {_fmt(b.median)} s, max {_fmt(b.latest)} s")
+                 f"breach time min {format_number(b.earliest, 4)} s, median {format_number(b.median, 4)} s, "
+                 f"max {format_number(b.latest, 4)} s")
     if summary.wall_seconds_per_case is not None:
         cpu = None if summary.cpu_seconds_per_case is None else summary.cpu_seconds_per_case * 1e3
-        lines.append(f"worker time per case: {_fmt(cpu)} "
+        lines.append(f"worker time per case: {format_number(cpu, 4)} "
                      f"ms CPU, {summary.wall_seconds_per_case * 1e3:.1f} ms wall")
     lines.append("")
     lines.append(f"{'check':<13} {'applic.':>7} {'holds':>6} {'undec.':>6} {'cand.':>6} {'min rel.':>10} "
@@ -224,14 +218,15 @@ def render_summary(summary: CampaignSummary) -> str:
             continue
         q = c.quantiles
         lines.append(f"{c.name:<13} {c.applicable:>7} {c.holds:>6} {c.undecided:>6} {c.candidates:>6} "
-                     f"{_fmt(c.worst_relative_margin):>10} {_fmt(q[0]):>10} {_fmt(q[1]):>10} {_fmt(q[2]):>10}  "
-                     f"{c.worst_case_id}")
+                     + "".join(f"{format_number(x, 4):>10} " for x in (c.worst_relative_margin, *q))
+                     + f" {c.worst_case_id}")
     lines.append("(cand.: a violation beyond the error estimate on the unrefined run; replay its case with "
                  "validate --replay to refine it)")
     extra = summary.extra
     if "falsification" in extra:
         f = extra["falsification"]
-        lines.append(f"falsification: {f['searches']} searches; smallest relative margin {_fmt(f['worst_margin'])} "
+        lines.append(f"falsification: {f['searches']} searches; smallest relative margin "
+                     f"{format_number(f['worst_margin'], 4)} "
                      f"in {f['worst_check']} (case {f['worst_case_id']}, seed {f['worst_seed']})")
     if "feasible_members" in extra:
         lines.append(f"perturbation: the conditions are feasible (certified) for {extra['feasible_members']} of "

@@ -8,7 +8,7 @@ from fractions import Fraction
 from typing import Any
 
 from stabcheck.cli import spec_check
-from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, overrides_from, print_json
+from stabcheck.cli.common import EXIT_ERROR, EXIT_FAIL, EXIT_OK, format_number, overrides_from, print_json
 from stabcheck.model.conditions import CONDITIONS, ConditionSet, check_point, condition_set, mode_warnings
 from stabcheck.model.constants import LemmaConstants
 from stabcheck.model.params import AUX_FIELDS, Auxiliary, ParameterError, resolve_design
@@ -97,21 +97,18 @@ def _check_given_point(args: argparse.Namespace, design: Any, cset: ConditionSet
     return EXIT_OK if pc.ok else EXIT_FAIL
 
 
-def _fmt(x: Any) -> str:
-    return f"{float(x):.6g}"
-
-
 def _point_line(aux: Auxiliary) -> str:
-    return "  ".join(f"{k}={_fmt(v)}" for k, v in aux.as_fractions().items())
+    return "  ".join(f"{k}={format_number(v)}" for k, v in aux.as_fractions().items())
 
 
 def _header(design: Any, cset: ConditionSet) -> str:
-    plant = "  ".join(f"{k}={_fmt(v)}" for k, v in design.plant.as_fractions().items())
-    gains = "  ".join(f"{k}={_fmt(v)}" for k, v in design.gains.as_fractions().items())
+    plant = "  ".join(f"{k}={format_number(v)}" for k, v in design.plant.as_fractions().items())
+    gains = "  ".join(f"{k}={format_number(v)}" for k, v in design.gains.as_fractions().items())
     lines = [f"plant  ({design.source}): {plant}", f"gains  ({design.source}): {gains}",
              f"mode: {cset.name} -- {cset.summary}"]
     C, y, omega = cset.coefficients(design.plant)
-    lines.append(f"  constants: C = {_fmt(C)}, y = {_fmt(y)}, omega = {_fmt(omega)} (exact values in --json)")
+    lines.append(f"  constants: C = {format_number(C)}, y = {format_number(y)}, omega = {format_number(omega)} "
+                 "(exact values in --json)")
     lines += [f"  change: {c}" for c in cset.changes]
     lines += [f"  WARNING: {w}" for w in mode_warnings(cset, design.plant)]
     return "\n".join(lines)

@@ -62,6 +62,11 @@ def overrides_from(args: argparse.Namespace) -> dict[str, str]:
     return result
 
 
+def format_number(x: Any, digits: int = 6) -> str:
+    """``x`` to ``digits`` significant digits for a table: "-" for None, inf and nan as Python writes them."""
+    return "-" if x is None else f"{float(x):.{digits}g}"
+
+
 def print_json(obj: Any) -> None:
     json.dump(obj, sys.stdout, indent=2, allow_nan=False)
     sys.stdout.write("\n")

@@ -16,7 +16,7 @@ from typing import Any
 
 import sim
 from sim.converge import convergence_study
-from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, print_json
+from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, CommandError, format_number, print_json
 from stabcheck.cli.limits import check_budget, check_run_options, estimate
 from stabcheck.cli.progress import Progress
 from stabcheck.cli.simulate import add_run_options, design_from, run_kwargs
@@ -103,10 +103,6 @@ def _check_study(args: argparse.Namespace) -> None:
         raise CommandError(f"--sample-interval = {interval:g} must be a multiple of --dt = {args.dt:g}")
 
 
-def _fmt(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3g}"
-
-
 def print_report(report: Any) -> None:
     print(f"{report.loop} loop")
     for ladder in report.ladders:
@@ -118,6 +114,6 @@ def print_report(report: Any) -> None:
         orders = ladder.observed_orders()
         print(f"  {'quantity':<9} {'size':>10}  successive max differences  (observed orders)")
         for name, diffs in ladder.differences.items():
-            print(f"  {name:<9} {ladder.scales[name]:>10.3g}  {', '.join(_fmt(d) for d in diffs):<26}  "
-                  f"({', '.join(_fmt(o) for o in orders[name])})")
+            print(f"  {name:<9} {ladder.scales[name]:>10.3g}  {', '.join(format_number(d, 3) for d in diffs):<26}  "
+                  f"({', '.join(format_number(o, 3) for o in orders[name])})")
     print(report.summary)

@@ -28,8 +28,16 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import (EXIT_ERROR, EXIT_FAIL, EXIT_OK, EXIT_UNDECIDED, CommandError, overrides_from,
-                                  print_json)
+from stabcheck.cli.common import (
+    EXIT_ERROR,
+    EXIT_FAIL,
+    EXIT_OK,
+    EXIT_UNDECIDED,
+    CommandError,
+    format_number,
+    overrides_from,
+    print_json,
+)
 from stabcheck.model.conditions import CONDITION_SETS, MODES, ConditionSet
 from stabcheck.model.params import Design, Plant, rational_entry
 from stabcheck.model.spec import Spec, SpecConditionSet, SpecInstance, SpecPointCheck, builtin_spec, load_spec
@@ -264,12 +272,8 @@ def _given_point(args: argparse.Namespace, spec: Spec, mode: SpecConditionSet, p
     return EXIT_OK if check.ok else EXIT_FAIL
 
 
-def _fmt(x: Any) -> str:
-    return f"{float(x):.6g}"
-
-
 def _point_line(point: dict[str, Fraction]) -> str:
-    return "  ".join(f"{k}={_fmt(v)}" for k, v in point.items())
+    return "  ".join(f"{k}={format_number(v)}" for k, v in point.items())
 
 
 def _header(spec: Spec, mode: SpecConditionSet, instance: SpecInstance, preset: str | None) -> str:
@@ -277,7 +281,7 @@ def _header(spec: Spec, mode: SpecConditionSet, instance: SpecInstance, preset: 
     if spec.source:
         lines.append(f"  source: {spec.source}")
     lines.append(f"parameters ({'preset ' + preset if preset else 'no preset'}): "
-                 + "  ".join(f"{k}={_fmt(v)}" for k, v in instance.parameters.items()))
+                 + "  ".join(f"{k}={format_number(v)}" for k, v in instance.parameters.items()))
     lines.append(f"mode: {mode.name}" + (f" -- {mode.summary}" if mode.summary else ""))
     lines += [f"  change: {c}" for c in mode.changes]
     for name, value in mode.constants.items():
@@ -285,7 +289,7 @@ def _header(spec: Spec, mode: SpecConditionSet, instance: SpecInstance, preset: 
                      "the direction that keeps the set sound")
     for name, _ in mode.choices:
         if name in instance.numbers:
-            lines.append(f"  choice {name} = {instance.numbers[name]} ({_fmt(instance.numbers[name])})")
+            lines.append(f"  choice {name} = {instance.numbers[name]} ({format_number(instance.numbers[name])})")
     return "\n".join(lines)
 
 

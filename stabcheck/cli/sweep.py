@@ -7,9 +7,9 @@ from typing import Any
 
 from stabcheck.cli.common import EXIT_OK, overrides_from, print_json
 from stabcheck.cli.progress import Progress
+from stabcheck.files import FIGURE_SUFFIXES, check_output_file
 from stabcheck.model.conditions import condition_set
 from stabcheck.model.params import ParameterError, resolve_design
-from stabcheck.files import FIGURE_SUFFIXES, check_output_file
 from stabcheck.report.figures import plot_sweep_1d, plot_sweep_2d
 from stabcheck.search.sweep import SWEEPABLE, parse_range, sweep_1d, sweep_2d
 

@@ -10,7 +10,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import CommandError, EXIT_FAIL, EXIT_OK, EXIT_UNDECIDED, overrides_from, print_json
+from stabcheck.cli.common import (
+    EXIT_FAIL,
+    EXIT_OK,
+    EXIT_UNDECIDED,
+    CommandError,
+    format_number,
+    overrides_from,
+    print_json,
+)
 from stabcheck.cli.progress import Progress
 from stabcheck.files import check_output_dir
 from stabcheck.model.params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction
@@ -283,13 +291,6 @@ def _examples(args: argparse.Namespace, design: Design, choice: Any, settings: R
                               refine=not args.no_refine, replay_prefix=prefix, progress=progress)
 
 
-def _fmt(x: Any) -> str:
-    if x is None:
-        return "-"
-    x = float(x)
-    return f"{x:.6g}" if math.isfinite(x) else str(x)
-
-
 def render(result: ValidationResult) -> str:
     """The human-readable report of a :class:`stabcheck.validation.result.ValidationResult`."""
     d = result.design
@@ -316,8 +317,9 @@ def render(result: ValidationResult) -> str:
     lines.append(f"{'check':<12} {'margin':>12} {'error est.':>11} {'relative':>10} {'worst t':>9} {'worst z':>8}  "
                  "verdict")
     for c in result.checks:
-        lines.append(f"{c.name:<12} {_fmt(c.margin):>12} {_fmt(c.error_estimate):>11} {_fmt(c.relative_margin):>10} "
-                     f"{_fmt(c.worst_time):>9} {_fmt(c.worst_z):>8}  {c.verdict}")
+        lines.append(f"{c.name:<12} {format_number(c.margin):>12} {format_number(c.error_estimate):>11} "
+                     f"{format_number(c.relative_margin):>10} {format_number(c.worst_time):>9} "
+                     f"{format_number(c.worst_z):>8}  {c.verdict}")
     lines.append("")
     lines += [f"  {c.name}: {c.verdict}: {c.reason}" for c in result.checks if c.applicable]
     for note in result.notes:
@@ -330,7 +332,7 @@ def render(result: ValidationResult) -> str:
         w = result.worst_case
         lines.append("")
         lines.append(f"falsification ({w['optimiser']}, seed {w['seed']}, {w['evaluations']} simulations): "
-                     f"smallest relative margin {_fmt(w['margin'])} in {w['check']} ({w['verdict']})")
+                     f"smallest relative margin {format_number(w['margin'])} in {w['check']} ({w['verdict']})")
         lines.append("worst case parameters: " + ", ".join(f"{k}={v:.6g}" for k, v in w["parameters"].items()))
     if result.replay:
         lines.append("")
@@ -357,7 +359,7 @@ def render_examples(summary: ExamplesSummary) -> str:
                  "worst candidate after refinement -> verdict")
     for e in summary.checks:
         lines.append(f"{e.name:<12} {e.holds:>6} {e.undecided:>6} {e.candidates:>6} "
-                     f"{_fmt(e.worst_relative_margin):>18} {_fmt(e.worst_example):>8}  "
+                     f"{format_number(e.worst_relative_margin):>18} {format_number(e.worst_example):>8}  "
                      f"{e.worst_example_verdict or '-'} -> {e.verdict}")
     lines.append("(cand.: a violation beyond the error estimate on the base run, refined only for the worst case)")
     lines.append("")
