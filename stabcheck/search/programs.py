@@ -147,7 +147,7 @@ def lift(aux: dict[str, Any], T: Any) -> dict[str, Any]:
 
 
 def atom_value(atom: str, x: dict[str, Any]) -> Any:
-    """An atom at lifted values ``x`` (numbers)."""
+    """An atom at lifted values ``x`` (numbers: exact, floats, or the solver's sizes of the variables)."""
     if atom == "1":
         return 1
     if atom in QUAD_ATOMS:
@@ -313,15 +313,6 @@ def _atom_expressions(scaled: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _atom_size(atom: str, sizes: dict[str, float]) -> float:
-    if atom == "1":
-        return 1.0
-    if atom in QUAD_ATOMS:
-        top, bottom = QUAD_ATOMS[atom]
-        return sizes[top] ** 2 / sizes[bottom]
-    return sizes[atom]
-
-
 # --------------------------------------------------------------------------------------
 # (a) feasibility: max over the auxiliaries of the minimum normalised slack
 # --------------------------------------------------------------------------------------
@@ -384,7 +375,7 @@ class FeasibilityProgram(_Program):
         values: dict[str, float] = {}
         for name, terms in LIFTED.items():
             for i, t in enumerate(terms):
-                values[f"{name}#{i}"] = float(t.coefficient(v)) * _atom_size(t.atom, sizes) / scales[name]
+                values[f"{name}#{i}"] = float(t.coefficient(v)) * atom_value(t.atom, sizes) / scales[name]
         values["tau4_norm"] = (v.k2 - 0.5) / v.k2
         values["T_size_beta"] = v.T * sizes["beta"]
         for name in ("zeta", "beta", "g", "h", "q", "j"):
@@ -488,7 +479,7 @@ class RateProgram(_Program):
         values: dict[str, float] = {}
         for name in ("(44)", "(45)", "(46)", "(47)"):
             for i, t in enumerate(LIFTED[name]):
-                values[f"{name}#{i}"] = float(t.coefficient(v)) * _atom_size(t.atom, sizes)
+                values[f"{name}#{i}"] = float(t.coefficient(v)) * atom_value(t.atom, sizes)
         for name in ("(48)", "(49)"):
             for i, t in enumerate(LIFTED[name]):
                 kind, times_r = _PER_ZETA[t.atom]
