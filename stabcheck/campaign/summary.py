@@ -30,17 +30,20 @@ import pandas as pd
 from stabcheck.campaign.store import Store
 from stabcheck.campaign.tasks import REFUSED, slug
 from stabcheck.validation.checks import CHECK_NAMES
-from stabcheck.validation.verdicts import HOLDS, NOT_APPLICABLE, UNDECIDED, VIOLATED
+from stabcheck.validation.verdicts import (
+    HOLDS,
+    NOT_APPLICABLE,
+    UNDECIDED,
+    VIOLATED,
+    CheckTally,
+    finite_or_none,
+)
 
 __all__ = ["StoreStatus", "CheckCounts", "BreachSummary", "CampaignSummary", "store_status", "summarise",
            "QUANTILES"]
 
 #: the quantiles of the relative margins reported per check
 QUANTILES = (0.01, 0.05, 0.5)
-
-
-def _num(x: Any) -> float | None:
-    return None if x is None or not math.isfinite(float(x)) else float(x)
 
 
 @dataclass(frozen=True)
@@ -80,15 +83,9 @@ def store_status(store: Store) -> StoreStatus:
 
 
 @dataclass(frozen=True)
-class CheckCounts:
+class CheckCounts(CheckTally):
     """One check over the stored cases (module docstring)."""
 
-    name: str
-    applicable: int
-    holds: int
-    undecided: int
-    candidates: int
-    violated: int
     not_applicable: int
     worst_relative_margin: float | None
     worst_case_id: str | None
@@ -155,11 +152,11 @@ def _check_counts(df: pd.DataFrame, name: str) -> CheckCounts:
         k = int(np.argmin(key))
         worst = float(key[k])
         worst_id = str(df.loc[applicable, "case_id"].iloc[k])
-    qs = tuple(_num(np.quantile(finite, q)) if finite.size else None for q in QUANTILES)
+    qs = tuple(finite_or_none(np.quantile(finite, q)) if finite.size else None for q in QUANTILES)
     return CheckCounts(name, int(applicable.sum()), int((applicable & (verdict == HOLDS)).sum()),
                        int((applicable & (verdict == UNDECIDED) & ~cand).sum()), int(cand.sum()),
                        int((applicable & (verdict == VIOLATED)).sum()), int((ran & ~applicable).sum()),
-                       _num(worst),
+                       finite_or_none(worst),
                        worst_id, qs)
 
 
@@ -176,7 +173,7 @@ def _extra(kind: str, df: pd.DataFrame, spec: dict[str, Any]) -> dict[str, Any]:
     if kind == "falsification" and "worst_margin" in df and not df.empty:
         k = int(np.argmin(np.where(np.isfinite(df["worst_margin"]), df["worst_margin"], -np.inf)))
         row = df.iloc[k]
-        return {"falsification": {"searches": len(df), "worst_margin": _num(row["worst_margin"]),
+        return {"falsification": {"searches": len(df), "worst_margin": finite_or_none(row["worst_margin"]),
                                   "worst_check": row["worst_check"], "worst_case_id": row["case_id"],
                                   "worst_seed": int(row["seed"])}}
     return {}
@@ -193,9 +190,9 @@ def summarise(store: Store) -> CampaignSummary:
     breach_t = ran["breach_time"].to_numpy(dtype=float)
     breach_t = breach_t[np.isfinite(breach_t)]
     breach = BreachSummary(len(ran), int(breach_t.size),
-                           _num(breach_t.min()) if breach_t.size else None,
-                           _num(np.median(breach_t)) if breach_t.size else None,
-                           _num(breach_t.max()) if breach_t.size else None)
+                           finite_or_none(breach_t.min()) if breach_t.size else None,
+                           finite_or_none(np.median(breach_t)) if breach_t.size else None,
+                           finite_or_none(breach_t.max()) if breach_t.size else None)
     seconds = df["seconds"].to_numpy(dtype=float)
     cpu = df["cpu_seconds"].to_numpy(dtype=float) if "cpu_seconds" in df else np.zeros(0)
     return CampaignSummary(

@@ -31,25 +31,23 @@ from stabcheck.validation.point import PointChoice
 from stabcheck.validation.result import ValidationResult
 from stabcheck.validation.runner import validate_case, validate_many
 from stabcheck.validation.simulation import RunSettings
-from stabcheck.validation.verdicts import HOLDS, NOT_APPLICABLE, UNDECIDED, VIOLATED, Check
+from stabcheck.validation.verdicts import (
+    HOLDS,
+    NOT_APPLICABLE,
+    UNDECIDED,
+    VIOLATED,
+    Check,
+    CheckTally,
+    finite_or_none,
+)
 
 __all__ = ["CheckSummary", "ExamplesSummary", "summarise_examples"]
 
 
-def _num(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
-
-
 @dataclass(frozen=True)
-class CheckSummary:
+class CheckSummary(CheckTally):
     """One check over the drawn cases (see the module docstring)."""
 
-    name: str
-    applicable: int
-    holds: int
-    undecided: int
-    candidates: int
-    violated: int
     worst_margin: float | None
     worst_relative_margin: float | None
     worst_time: float | None
@@ -109,7 +107,8 @@ def _summarise(name: str, results: Sequence[ValidationResult]) -> tuple[CheckSum
     k_worst, worst = min(cands or applicable, key=key)
     verdict = HOLDS if holds == len(applicable) else UNDECIDED
     entry = CheckSummary(name, len(applicable), holds, len(applicable) - holds - len(cands), len(cands), 0,
-                         _num(worst.margin), _num(worst.relative_margin), worst.worst_time, k_worst, verdict)
+                         finite_or_none(worst.margin), finite_or_none(worst.relative_margin), worst.worst_time,
+                         k_worst, verdict)
     return entry, (k_worst if cands else None)
 
 

@@ -30,7 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ["HOLDS", "VIOLATED", "UNDECIDED", "NOT_APPLICABLE", "VERDICTS", "ROUNDOFF", "UNDERFLOW",
-           "Margins", "Check", "judge", "not_applicable", "overall", "with_verdict", "withheld"]
+           "Margins", "Check", "CheckTally", "finite_or_none", "judge", "not_applicable", "overall", "with_verdict",
+           "withheld"]
 
 Array = NDArray[np.float64]
 
@@ -129,10 +130,7 @@ class Check:
         return self.verdict != NOT_APPLICABLE
 
     def to_dict(self) -> dict[str, Any]:
-        def num(x: float | None) -> float | None:
-            if x is None:
-                return None
-            return float(x) if math.isfinite(x) else None
+        num = finite_or_none
         out = {"name": self.name, "statement": self.statement, "equations": self.equations, "kind": self.kind,
                "strict": self.strict, "margin": num(self.margin), "relative_margin": num(self.relative_margin),
                "worst_time": num(self.worst_time), "worst_z": num(self.worst_z), "verdict": self.verdict,
@@ -143,6 +141,25 @@ class Check:
         if self.extra:
             out["extra"] = {k: num(v) for k, v in self.extra.items()}
         return out
+
+
+def finite_or_none(x: Any) -> float | None:
+    """``float(x)`` for JSON, None where ``x`` is None or not finite."""
+    return None if x is None or not math.isfinite(float(x)) else float(x)
+
+
+@dataclass(frozen=True)
+class CheckTally:
+    """One check's verdicts over many cases: the cases it applies to and, of those, how many hold,
+    are undecided without a violation candidate, have a violation candidate (a margin below minus its
+    error estimate on the unrefined run) and are violated."""
+
+    name: str
+    applicable: int
+    holds: int
+    undecided: int
+    candidates: int
+    violated: int
 
 
 def _fmt(x: float) -> str:
