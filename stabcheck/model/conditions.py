@@ -336,10 +336,10 @@ def violated(v: Values) -> list[str]:
 
 
 @dataclass(frozen=True)
-class PointCheck:
-    """Every condition evaluated exactly at one rational point."""
+class ConditionValues:
+    """Conditions evaluated exactly at one rational point: by name, the raw value, the normalised
+    slack and whether the condition holds."""
 
-    aux: Auxiliary
     raw: dict[str, Fraction]
     slacks: dict[str, Fraction]
     holds: dict[str, bool]
@@ -356,11 +356,18 @@ class PointCheck:
         return [n for n, ok in self.holds.items() if not ok]
 
 
+@dataclass(frozen=True)
+class PointCheck(ConditionValues):
+    """Every condition of (44)-(51) and Lemma 3 evaluated exactly at one auxiliary point."""
+
+    aux: Auxiliary
+
+
 def check_point(cset: ConditionSet, plant: Plant, gains: Gains, aux: Auxiliary,
                 subset: Iterable[str] | None = None) -> PointCheck:
     """Evaluate the conditions (default: all) exactly at ``aux``."""
     names = set(CONDITION_NAMES if subset is None else subset)
     v = cset.values(plant, gains, aux, exact=True)
     conds = [c for c in CONDITIONS if c.name in names]
-    return PointCheck(aux, {c.name: c.raw(v) for c in conds}, {c.name: c.slack(v) for c in conds},
-                      {c.name: c.holds(v) for c in conds})
+    return PointCheck(raw={c.name: c.raw(v) for c in conds}, slacks={c.name: c.slack(v) for c in conds},
+                      holds={c.name: c.holds(v) for c in conds}, aux=aux)

@@ -54,7 +54,7 @@ from typing import Any
 
 import sympy as sp
 
-from stabcheck.model.conditions import BY_NAME, CONDITION_NAMES, ConditionSet, Values
+from stabcheck.model.conditions import BY_NAME, CONDITION_NAMES, ConditionSet, ConditionValues, Values
 from stabcheck.model.params import (
     AUX_FIELDS,
     GAIN_FIELDS,
@@ -614,20 +614,10 @@ class SpecCondition:
 
 
 @dataclass(frozen=True)
-class SpecPointCheck:
-    """Every condition of a spec evaluated exactly at one rational point."""
+class SpecPointCheck(ConditionValues):
+    """Every condition of a spec evaluated exactly at one rational point (its unknowns and parameters)."""
 
     point: dict[str, Fraction]
-    raw: dict[str, Fraction]
-    slacks: dict[str, Fraction]
-    holds: dict[str, bool]
-
-    @property
-    def ok(self) -> bool:
-        return all(self.holds.values())
-
-    def failing(self) -> list[str]:
-        return [n for n, ok in self.holds.items() if not ok]
 
     def to_dict(self) -> dict[str, Any]:
         return {"point": {k: rational_entry(v) for k, v in self.point.items()},
@@ -894,7 +884,7 @@ class SpecInstance:
         slacks = {n: (raw[n] / evaluate(self.scales[n], values.__getitem__) if n in self.scales else raw[n])
                   for n in names}
         holds = {n: bool(raw[n] > 0) if self.cset.condition(n).strict else bool(raw[n] >= 0) for n in names}
-        return SpecPointCheck(values, raw, slacks, holds)
+        return SpecPointCheck(raw=raw, slacks=slacks, holds=holds, point=values)
 
     def _point(self, point: Mapping[str, Any]) -> dict[str, Fraction]:
         values = {}
