@@ -12,11 +12,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-
 import sim
 from sim.plots import paper_figures
 from stabcheck.cli.common import EXIT_FAIL, EXIT_OK, overrides_from, print_json
@@ -26,9 +21,10 @@ from stabcheck.design.optimise import DEFAULT_BUDGET, DesignResult, optimise
 from stabcheck.design.output import design_toml, side_by_side
 from stabcheck.design.problem import Requirements, SimulationPlan, parse_objective
 from stabcheck.design.space import SearchSpace, parse_bounds, parse_free
-from stabcheck.files import atomic_write_text, check_output_dir, check_output_file, save_figure
+from stabcheck.files import atomic_write_text, check_output_dir, check_output_file
 from stabcheck.model.conditions import MODES, condition_set
 from stabcheck.model.params import ParameterError, resolve_design
+from stabcheck.report.plotting import pyplot, save_and_close
 from stabcheck.validation.simulation import simulate_cases
 
 HELP = "search gains certified by the chosen mode whose simulated closed loop meets stated requirements"
@@ -205,7 +201,7 @@ def _figures(result: DesignResult, folder: Path) -> list[Path]:
                             dz=settings.dz, store_every=settings.store_every)
         written += list(dict.fromkeys(paper_figures(controlled, free, folder)))
     rows = result.tradeoff()
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = pyplot().subplots(figsize=(6, 4))
     if rows:
         for working, colour, label in ((False, "0.6", "fails a requirement"), (True, "tab:green", "works")):
             pts = [r for r in rows if r["working"] == working]
@@ -218,8 +214,7 @@ def _figures(result: DesignResult, folder: Path) -> list[Path]:
     ax.set_xlabel("certificate margin (smallest normalised slack)")
     ax.set_ylabel(f"objective: {problem.objective.describe()}")
     ax.set_title("trade-off along the search (simulated candidates)", fontsize=9)
-    written.append(save_figure(fig, folder / "design_tradeoff.png"))
-    plt.close(fig)
+    written.append(save_and_close(fig, folder / "design_tradeoff.png"))
     return written
 
 

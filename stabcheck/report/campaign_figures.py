@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from stabcheck.campaign.summary import CampaignSummary
 from stabcheck.campaign.tasks import REFUSED, slug
-from stabcheck.files import save_figure
+from stabcheck.report.plotting import pyplot, save_and_close
 from stabcheck.validation.verdicts import NOT_APPLICABLE
 
 __all__ = ["plot_campaign", "FIGURES"]
@@ -28,24 +27,9 @@ __all__ = ["plot_campaign", "FIGURES"]
 FIGURES = ("margins.png", "breach_times.png", "map.png")
 
 
-def _pyplot() -> Any:
-    import matplotlib  # deferred on purpose: the summary is usable without a plotting backend
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig: Any, path: Path, plt: Any) -> Path:
-    written = save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return written
-
-
 def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]:
     """Write the figures of ``summary`` to ``directory``; returns the paths written."""
-    plt = _pyplot()
+    plt = pyplot()
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     df = summary.table
@@ -72,7 +56,7 @@ def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]
         ax.set_title(f"{c.name}: {c.holds} hold, {c.candidates} cand.", fontsize=8)
         ax.tick_params(labelsize=7)
     fig.suptitle(f"relative margins, clipped to [-1, 1] (< 0: below the inequality), {title}", fontsize=9)
-    written.append(_save(fig, out / FIGURES[0], plt))
+    written.append(save_and_close(fig, out / FIGURES[0], dpi=110))
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.6))
     t_end = float(st.spec.get("simulation", {}).get("t_end", 20.0))
@@ -92,7 +76,7 @@ def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]
     ax2.set_xlabel("breach time [s]")
     ax2.set_ylabel("runs")
     fig.suptitle(f"first time |p(s,t)| >= B, {summary.breach.breached} of {len(ran)} runs; {title}", fontsize=9)
-    written.append(_save(fig, out / FIGURES[1], plt))
+    written.append(save_and_close(fig, out / FIGURES[1], dpi=110))
 
     if st.kind == "gain-map" and not df.empty:
         m = st.spec["map"]
@@ -115,5 +99,5 @@ def plot_campaign(summary: CampaignSummary, directory: str | Path) -> list[Path]
         ax.margins(0.08)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
         ax.set_title(title, fontsize=9)
-        written.append(_save(fig, out / FIGURES[2], plt))
+        written.append(save_and_close(fig, out / FIGURES[2], dpi=110))
     return written

@@ -7,27 +7,12 @@ from typing import Any
 
 import numpy as np
 
-from stabcheck.files import save_figure
-
-
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(plt: Any, fig: Any, path: str | Path) -> Path:
-    written = save_figure(fig, path, dpi=130)
-    plt.close(fig)
-    return written
+from stabcheck.report.plotting import pyplot, save_and_close
 
 
 def plot_sweep_1d(sweep: Any, path: str | Path) -> Path:
     """Solver min slack along the parameter, coloured by the certified verdict, boundaries marked."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3.6))
     x = np.asarray(sweep.values)
     t = np.array([s.solver_min_slack for s in sweep.samples])
@@ -44,12 +29,12 @@ def plot_sweep_1d(sweep: Any, path: str | Path) -> Path:
     ax.set_ylabel("largest minimum normalised slack")
     ax.set_title(f"feasibility of (44)-(51) and Lemma 3 along {sweep.param} (mode {sweep.mode})")
     ax.legend(fontsize=8, loc="best")
-    return _save(plt, fig, path)
+    return save_and_close(fig, path, dpi=130)
 
 
 def plot_sweep_2d(sweep: Any, path: str | Path) -> Path:
     """Feasible region on the grid of two parameters, with the bisected boundary points."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     xs, ys = sweep.values
     ax.pcolormesh(xs, ys, sweep.feasible.astype(float), cmap="RdYlGn", vmin=0, vmax=1, shading="nearest")
@@ -60,4 +45,4 @@ def plot_sweep_2d(sweep: Any, path: str | Path) -> Path:
     ax.set_xlabel(sweep.params[0])
     ax.set_ylabel(sweep.params[1])
     ax.set_title(f"feasible (green) / infeasible (red), mode {sweep.mode}")
-    return _save(plt, fig, path)
+    return save_and_close(fig, path, dpi=130)

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from stabcheck.files import save_figure
+from stabcheck.report.plotting import pyplot, save_and_close
 
 __all__ = ["plot_validation", "FIGURES"]
 
@@ -20,18 +20,9 @@ __all__ = ["plot_validation", "FIGURES"]
 FIGURES = ("bound61.png", "lyapunov55.png", "constraint.png", "margins.png")
 
 
-def _pyplot() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_validation(result: Any, directory: str | Path) -> list[Path]:
     """Write the figures of ``result`` to ``directory``; returns the paths written."""
-    plt = _pyplot()
+    plt = pyplot()
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     s = result.series
@@ -47,11 +38,8 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
         ax.plot(t, s["bound61"], label="(61) with rho(t) of (56)")
         ax.plot(t, s["bound60"], "--", label="(60): sqrt(2s H/(zeta sigma1 T))")
         ax.set_yscale("log")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("[m]")
-    ax.set_title(f"deflection against the bound (61), {title}")
-    ax.legend()
-    written.append(_save(fig, out / FIGURES[0], plt))
+    _annotate(ax, f"deflection against the bound (61), {title}", "[m]")
+    written.append(save_and_close(fig, out / FIGURES[0], dpi=110))
 
     fig, ax = plt.subplots(figsize=(7, 4))
     if "H" in s:
@@ -59,22 +47,17 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
         ax.plot(t, s["rhs55"], "--", label="right-hand side of (55)")
         ax.plot(t, s["rhs56"], ":", label="right-hand side of (56)")
         ax.set_yscale("symlog", linthresh=1e-3)
-        ax.legend()
     else:
         ax.text(0.5, 0.5, "no valid auxiliary point:\nH and (55) are undefined", ha="center", va="center",
                 transform=ax.transAxes)
-    ax.set_xlabel("t [s]")
-    ax.set_title(f"Lyapunov functional against (55), {title}")
-    written.append(_save(fig, out / FIGURES[1], plt))
+    _annotate(ax, f"Lyapunov functional against (55), {title}", legend="H" in s)
+    written.append(save_and_close(fig, out / FIGURES[1], dpi=110))
 
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, s["abs_tip"], label="|p(s,t)|")
     ax.axhline(B, color="k", linestyle="--", label="B")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("[m]")
-    ax.set_title(f"output constraint, {title}")
-    ax.legend()
-    written.append(_save(fig, out / FIGURES[2], plt))
+    _annotate(ax, f"output constraint, {title}", "[m]")
+    written.append(save_and_close(fig, out / FIGURES[2], dpi=110))
 
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, m in result.margins.items():
@@ -86,15 +69,17 @@ def plot_validation(result: Any, directory: str | Path) -> list[Path]:
         ax.fill_between(m.t, np.clip(rel - err, -1, 1), np.clip(rel + err, -1, 1), color=line.get_color(),
                         alpha=0.15, lw=0)
     ax.axhline(0.0, color="k", lw=0.8)
+    _annotate(ax, f"margins over time with error bands (< 0: violated), {title}",
+              "relative margin (clipped to [-1, 1])", fontsize=7, ncol=2)
+    written.append(save_and_close(fig, out / FIGURES[3], dpi=110))
+    return written
+
+
+def _annotate(ax: Any, title: str, ylabel: str | None = None, legend: bool = True, **options: Any) -> None:
+    """The time axis, the y label, the title and (with ``legend``) the legend, ``options`` passed to it."""
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("relative margin (clipped to [-1, 1])")
-    ax.set_title(f"margins over time with error bands (< 0: violated), {title}")
-    ax.legend(fontsize=7, ncol=2)
-    written.append(_save(fig, out / FIGURES[3], plt))
-    return written
-
-
-def _save(fig: Any, path: Path, plt: Any) -> Path:
-    written = save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return written
+    if ylabel is not None:
+        ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    if legend:
+        ax.legend(**options)
