@@ -16,13 +16,14 @@ import math
 from fractions import Fraction as Fr
 
 import numpy as np
+from _perturbations import feasible_perturbations
 from _sc_independent import designs, printed, printed_ok
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from stabcheck.model.conditions import condition_set
 from stabcheck.model.constants import LemmaConstants
-from stabcheck.model.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design, Plant
 from stabcheck.search.certify import certify, check_point, smallest_infeasible_subsets
 from stabcheck.search.programs import SolverError, feasibility_program
 from stabcheck.search.reduction import decide
@@ -143,13 +144,8 @@ def test_optimum_not_improved_by_perturbation(design, objective, seed):
     if solver is not None:
         assert math.isclose(solver, float(result.objective_value), rel_tol=1e-6), (solver, float(best))
     rng = np.random.default_rng(seed)
-    for scale in (1e-6, 1e-4, 1e-2):
-        for _ in range(15):
-            factors = np.exp(rng.normal(0.0, scale, 6))
-            pert = Auxiliary(**{k: getattr(aux, k) * Fr(float(f)) for k, f in zip(AUX_FIELDS, factors, strict=True)})
-            if not check_point(cs, plant, g, pert).ok:
-                continue
-            assert _objective(cs, plant, g, pert, objective) <= bound, scale
+    for scale, pert in feasible_perturbations(cs, plant, g, aux, rng, (1e-6, 1e-4, 1e-2), 15):
+        assert _objective(cs, plant, g, pert, objective) <= bound, scale
 
 
 # Found by hypothesis (thorough profile), fixed by scaling the lifted variables: the sharpened corner s = 0.2, c = 0.05,

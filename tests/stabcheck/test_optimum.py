@@ -9,13 +9,14 @@ from fractions import Fraction as Fr
 import numpy as np
 import pytest
 import sympy as sp
+from _perturbations import feasible_perturbations
 from _sc_independent import gains, plants, printed_ok
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stabcheck.model.conditions import SHARPENED, condition_set, sharpened_young_weight
 from stabcheck.model.constants import LemmaConstants
-from stabcheck.model.params import AUX_FIELDS, PAPER_GAINS, PAPER_PLANT, Auxiliary, Design, Plant
+from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT, Design, Plant
 from stabcheck.search.certify import certify, check_point
 from stabcheck.search.optimum import certified_optimum
 from stabcheck.search.reduction import decide
@@ -150,14 +151,9 @@ def test_no_nearby_point_beats_the_bound(case, objective, seed):
     opt = certified_optimum(cs, plant, g, objective)
     rng = np.random.default_rng(seed)
     aux = opt.point.aux
-    for scale in (1e-8, 1e-5, 1e-2):
-        for _ in range(10):
-            factors = np.exp(rng.normal(0.0, scale, 6))
-            pert = Auxiliary(**{k: getattr(aux, k) * Fr(float(f)) for k, f in zip(AUX_FIELDS, factors, strict=True)})
-            if not check_point(cs, plant, g, pert).ok:
-                continue
-            c = LemmaConstants.at(cs.values(plant, g, pert))
-            if objective == "decay-rate":
-                assert c.sigma <= opt.bound
-            else:
-                assert c.ultimate_coefficient >= opt.bound
+    for _, pert in feasible_perturbations(cs, plant, g, aux, rng, (1e-8, 1e-5, 1e-2), 10):
+        c = LemmaConstants.at(cs.values(plant, g, pert))
+        if objective == "decay-rate":
+            assert c.sigma <= opt.bound
+        else:
+            assert c.ultimate_coefficient >= opt.bound
