@@ -30,14 +30,7 @@ import pandas as pd
 from stabcheck.campaign.store import Store
 from stabcheck.campaign.tasks import REFUSED, slug
 from stabcheck.validation.checks import CHECK_NAMES
-from stabcheck.validation.verdicts import (
-    HOLDS,
-    NOT_APPLICABLE,
-    UNDECIDED,
-    VIOLATED,
-    CheckTally,
-    finite_or_none,
-)
+from stabcheck.validation.verdicts import HOLDS, NOT_APPLICABLE, UNDECIDED, VIOLATED, CheckTally, finite_or_none
 
 __all__ = ["StoreStatus", "CheckCounts", "BreachSummary", "CampaignSummary", "store_status", "summarise",
            "QUANTILES"]

@@ -28,16 +28,8 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import (
-    EXIT_ERROR,
-    EXIT_FAIL,
-    EXIT_OK,
-    EXIT_UNDECIDED,
-    CommandError,
-    format_number,
-    overrides_from,
-    print_json,
-)
+from stabcheck.cli.common import (EXIT_ERROR, EXIT_FAIL, EXIT_OK, EXIT_UNDECIDED, CommandError, format_number,
+                                  overrides_from, print_json)
 from stabcheck.model.conditions import CONDITION_SETS, MODES, ConditionSet
 from stabcheck.model.params import Design, Plant, rational_entry
 from stabcheck.model.spec import Spec, SpecConditionSet, SpecInstance, SpecPointCheck, builtin_spec, load_spec

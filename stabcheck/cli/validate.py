@@ -10,15 +10,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from stabcheck.cli.common import (
-    EXIT_FAIL,
-    EXIT_OK,
-    EXIT_UNDECIDED,
-    CommandError,
-    format_number,
-    overrides_from,
-    print_json,
-)
+from stabcheck.cli.common import (EXIT_FAIL, EXIT_OK, EXIT_UNDECIDED, CommandError, format_number, overrides_from,
+                                  print_json)
 from stabcheck.cli.progress import Progress
 from stabcheck.files import check_output_dir
 from stabcheck.model.params import AUX_FIELDS, Design, ParameterError, resolve_design, to_fraction

@@ -31,15 +31,7 @@ from stabcheck.validation.point import PointChoice
 from stabcheck.validation.result import ValidationResult
 from stabcheck.validation.runner import validate_case, validate_many
 from stabcheck.validation.simulation import RunSettings
-from stabcheck.validation.verdicts import (
-    HOLDS,
-    NOT_APPLICABLE,
-    UNDECIDED,
-    VIOLATED,
-    Check,
-    CheckTally,
-    finite_or_none,
-)
+from stabcheck.validation.verdicts import HOLDS, NOT_APPLICABLE, UNDECIDED, VIOLATED, Check, CheckTally, finite_or_none
 
 __all__ = ["CheckSummary", "ExamplesSummary", "summarise_examples"]
 
