@@ -281,16 +281,28 @@ def children(node: Node) -> tuple[Node, ...]:
     return ()
 
 
-def evaluate(node: Node, value: Callable[[str], Any]) -> Any:
-    """The value of ``node`` with ``value(name)`` for each name (exact with Fractions)."""
+#: the functions in exact (or float) arithmetic; sqrt, in choices only, in floating point
+NUMERIC_FUNCTIONS: dict[str, Callable[..., Any]] = {"abs": abs, "max": max, "min": min, "sqrt": lambda x: x ** 0.5}
+#: the same functions on sympy expressions
+SYMPY_FUNCTIONS: dict[str, Callable[..., Any]] = {"abs": sp.Abs, "max": sp.Max, "min": sp.Min, "sqrt": sp.sqrt}
+
+
+def evaluate(node: Node, value: Callable[[str], Any], number: Callable[[Fraction], Any] | None = None,
+             functions: Mapping[str, Callable[..., Any]] = NUMERIC_FUNCTIONS) -> Any:
+    """The value of ``node`` with ``value(name)`` for each name (exact with Fractions).
+
+    ``number`` converts each literal (default: the Fraction itself) and ``functions`` gives the
+    meaning of abs, max, min and sqrt (default :data:`NUMERIC_FUNCTIONS`); with
+    :data:`SYMPY_FUNCTIONS` and sympy symbols the value is a sympy expression.
+    """
     if isinstance(node, Num):
-        return node.value
+        return node.value if number is None else number(node.value)
     if isinstance(node, Sym):
         return value(node.name)
     if isinstance(node, Neg):
-        return -evaluate(node.arg, value)
+        return -evaluate(node.arg, value, number, functions)
     if isinstance(node, Bin):
-        a, b = evaluate(node.left, value), evaluate(node.right, value)
+        a, b = evaluate(node.left, value, number, functions), evaluate(node.right, value, number, functions)
         if node.op == "+":
             return a + b
         if node.op == "-":
@@ -299,15 +311,8 @@ def evaluate(node: Node, value: Callable[[str], Any]) -> Any:
             return a * b
         return a / b
     if isinstance(node, Pow):
-        return evaluate(node.base, value) ** node.exponent
-    args = [evaluate(a, value) for a in node.args]
-    if node.fn == "abs":
-        return abs(args[0])
-    if node.fn == "max":
-        return max(args)
-    if node.fn == "min":
-        return min(args)
-    return args[0] ** 0.5  # sqrt, choices only (floats)
+        return evaluate(node.base, value, number, functions) ** node.exponent
+    return functions[node.fn](*(evaluate(a, value, number, functions) for a in node.args))
 
 
 def _fold_number(node: Node) -> Fraction | None:
@@ -489,29 +494,23 @@ def _combine(a: int | None, b: int | None) -> int | None:
     return None
 
 
+def _scaled_monotonicity(d: int, signs: Signs) -> int | None:
+    """The monotonicity of f' g, f of monotonicity ``d`` and g of these signs (0 where d = 0; None: unknown)."""
+    if not d:
+        return 0
+    if signs <= NONNEG:
+        return d
+    if signs <= frozenset({-1, 0}):
+        return -d
+    return None
+
+
 def _product_monotonicity(a: int, sa: Signs, b: int, sb: Signs) -> int | None:
     # d(fg) = f' g + f g'
-    terms = []
-    if a:
-        if sb <= NONNEG:
-            terms.append(a)
-        elif sb <= frozenset({-1, 0}):
-            terms.append(-a)
-        else:
-            return None
-    if b:
-        if sa <= NONNEG:
-            terms.append(b)
-        elif sa <= frozenset({-1, 0}):
-            terms.append(-b)
-        else:
-            return None
-    out = 0
-    for t in terms:
-        out = _combine(out, t)  # type: ignore[assignment]
-        if out is None:
-            return None
-    return out
+    first, second = _scaled_monotonicity(a, sb), _scaled_monotonicity(b, sa)
+    if first is None or second is None:
+        return None
+    return _combine(first, second)
 
 
 # --- line numbers in the TOML text -----------------------------------------------------
@@ -842,22 +841,10 @@ def _agree_at_rational_points(ours: Node, raw: Callable[[Values], Any], lemma3: 
 
 
 def _to_sympy(node: Node, table: dict[str, sp.Symbol]) -> sp.Expr:
+    """``node`` as a sympy expression, each name a positive symbol (kept in ``table``)."""
     def val(name: str) -> Any:
         return table.setdefault(name, sp.Symbol(name, positive=True))
-    if isinstance(node, Num):
-        return sp.Rational(node.value.numerator, node.value.denominator)
-    if isinstance(node, Sym):
-        return val(node.name)
-    if isinstance(node, Neg):
-        return -_to_sympy(node.arg, table)
-    if isinstance(node, Bin):
-        a, b = _to_sympy(node.left, table), _to_sympy(node.right, table)
-        return {"+": a + b, "-": a - b, "*": a * b}[node.op] if node.op != "/" else a / b
-    if isinstance(node, Pow):
-        return _to_sympy(node.base, table) ** node.exponent
-    args = [_to_sympy(a, table) for a in node.args]
-    return {"abs": lambda: sp.Abs(args[0]), "max": lambda: sp.Max(*args), "min": lambda: sp.Min(*args),
-            "sqrt": lambda: sp.sqrt(args[0])}[node.fn]()
+    return evaluate(node, val, lambda q: sp.Rational(q.numerator, q.denominator), SYMPY_FUNCTIONS)
 
 
 @dataclass(frozen=True, eq=False)
