@@ -21,6 +21,14 @@ __all__ = ["Requirements", "SimulationPlan", "Objective", "OBJECTIVE_TERMS", "pa
 OBJECTIVE_TERMS = ("settling", "peak", "decay-rate", "energy")
 
 
+def _require_positive(obj: Any, names: tuple[str, ...]) -> None:
+    """Each named field of ``obj`` is a finite number > 0 (a ValueError naming the first that is not)."""
+    for name in names:
+        value = getattr(obj, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{type(obj).__name__}.{name} = {value!r} must be a positive number")
+
+
 @dataclass(frozen=True)
 class Requirements:
     """The constraints a working design meets (all of them).
@@ -58,10 +66,7 @@ class Requirements:
             if not (math.isfinite(value) and lo <= value < hi) or (name == "settle_tolerance" and value == 0):
                 raise ValueError(f"Requirements.{name} = {value!r} must lie in [{lo:g}, {hi:g})"
                                  + (" and be > 0" if name == "settle_tolerance" else ""))
-        for name in ("settle_time", "max_abs_x", "max_abs_ub"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"Requirements.{name} = {value!r} must be a positive number")
+        _require_positive(self, ("settle_time", "max_abs_x", "max_abs_ub"))
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -90,10 +95,7 @@ class SimulationPlan:
     include_paper_case: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("t_end", "dt", "dz"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"SimulationPlan.{name} = {value!r} must be a positive number")
+        _require_positive(self, ("t_end", "dt", "dz"))
         if int(self.store_every) != self.store_every or self.store_every < 1:
             raise ValueError(f"SimulationPlan.store_every = {self.store_every!r} must be a positive integer")
         if int(self.drawn) != self.drawn or self.drawn < 0:
