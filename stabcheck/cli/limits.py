@@ -49,6 +49,9 @@ SIGNALS_PER_LEVEL = 40
 #: conservative cost model of one run (seconds): per step, and per node and step
 SECONDS_PER_STEP = 5e-6
 SECONDS_PER_NODE_STEP = 1e-7
+#: the same for a macro step of the fast-Nussbaum method (sim.fast: the cycle means at every step):
+#: about twice the 42-46 us per step measured at 21 and 41 nodes on a loaded 2-core machine
+SECONDS_PER_FAST_STEP = 1e-4
 
 
 def _flag(name: str) -> str:
@@ -108,25 +111,28 @@ class Estimate:
 
 def estimate(*, t_end: float, dt: float, dz: float, s: float, store_every: int | None = None,
              sample_interval: float | None = None,
-             runs: tuple[tuple[float, float], ...] = ((1.0, 1.0),)) -> Estimate:
+             runs: tuple[tuple[float, float], ...] = ((1.0, 1.0),),
+             fast_runs: tuple[tuple[float, float], ...] = ()) -> Estimate:
     """Estimate a command of several runs, each given as (dt factor, dz factor) of the base run.
 
     A run at ``dt * a`` and ``dz * b`` has ``t_end / (dt a)`` steps and ``s / (dz b) + 1`` nodes;
     it stores every ``store_every``-th level, or (a convergence study) one level every
-    ``sample_interval`` seconds whatever its step.
+    ``sample_interval`` seconds whatever its step.  ``fast_runs`` are runs of the fast-Nussbaum
+    method (:data:`SECONDS_PER_FAST_STEP` per step besides the string's cost).
     """
     if (store_every is None) == (sample_interval is None):
         raise ValueError("give store_every or sample_interval")
     memory = 0.0
     seconds = 0.0
     interval = 1.0 if sample_interval is None else sample_interval
-    for a, b in runs:
+    for j, (a, b) in enumerate(runs + fast_runs):
         steps = t_end / (dt * a)
         nodes = s / (dz * b) + 1
         stored = (steps / store_every if store_every is not None else t_end / interval) + 1
         memory = max(memory, BYTES_PER_STEP * steps + 8.0 * stored * (2 * nodes + SIGNALS_PER_LEVEL))
-        seconds += steps * (SECONDS_PER_STEP + SECONDS_PER_NODE_STEP * nodes)
-    return Estimate(memory, seconds, len(runs))
+        per_step = SECONDS_PER_STEP + SECONDS_PER_NODE_STEP * nodes
+        seconds += steps * (per_step + (SECONDS_PER_FAST_STEP if j >= len(runs) else 0.0))
+    return Estimate(memory, seconds, len(runs) + len(fast_runs))
 
 
 def add_budget_options(parser: argparse.ArgumentParser) -> None:

@@ -107,12 +107,16 @@ def run(args: argparse.Namespace) -> int:
     check_run_options(args)
     s = float(plant.s)
     runs: tuple[tuple[float, float], ...] = ((1.0, 1.0),)
+    fast_runs: tuple[tuple[float, float], ...] = ()
     if not args.free and args.loop == "continuous":
-        runs += ((0.5, 1.0),)  # the convergence check at dt/2
+        # the convergence check at dt/2 where dt resolves the controller, else (not known before the run)
+        # the fast-Nussbaum method at (dt, dz) and (dt/2, dz/2): the estimate counts both branches
+        runs += ((0.5, 1.0),)
+        fast_runs = ((1.0, 1.0), (0.5, 0.5))
     if args.plots and not args.free:
         runs += ((1.0, 1.0),)  # the free string for Figures 2 and 4
     check_budget(args, estimate(t_end=args.t_end, dt=args.dt, dz=args.dz, s=s, store_every=args.store_every,
-                                runs=runs))
+                                runs=runs, fast_runs=fast_runs))
     if args.save is not None:
         check_output_file(args.save, "--save", ".npz")
     if args.plots is not None:

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stabcheck.cli import main
-from stabcheck.cli.limits import COUNTS, RANGES, estimate
+from stabcheck.cli.limits import COUNTS, RANGES, estimate, SECONDS_PER_FAST_STEP
 
 
 def error_of(capsys: pytest.CaptureFixture[str], *argv: str) -> str:
@@ -81,3 +81,14 @@ def test_estimate_is_monotone_in_resolution(t_end: float, dt: float, dz: float, 
 def test_every_range_is_finite() -> None:
     assert all(math.isfinite(lo) and math.isfinite(hi) and lo < hi for lo, hi, _ in RANGES.values())
     assert all(lo < hi for lo, hi in COUNTS.values())
+
+
+def test_the_continuous_loop_budget_counts_the_fast_method_runs(capsys: pytest.CaptureFixture[str]) -> None:
+    """Where dt does not resolve the controller, simulate --loop continuous runs the fast-Nussbaum method at
+    (dt, dz) and (dt/2, dz/2): a cap above the ROS2 runs alone but below those is refused before any work."""
+    ros2_only = estimate(t_end=20.0, dt=1e-4, dz=0.05, s=1.0, store_every=10, runs=((1.0, 1.0), (0.5, 1.0)))
+    full = estimate(t_end=20.0, dt=1e-4, dz=0.05, s=1.0, store_every=10, runs=((1.0, 1.0), (0.5, 1.0)),
+                    fast_runs=((1.0, 1.0), (0.5, 0.5)))
+    assert full.seconds >= ros2_only.seconds + 6e5 * SECONDS_PER_FAST_STEP and full.runs == 4
+    cap = (ros2_only.seconds + full.seconds) / 2 / 3600
+    assert "above --max-hours" in error_of(capsys, "simulate", "--loop", "continuous", "--max-hours", f"{cap:.6g}")
