@@ -90,9 +90,7 @@ class DesignProblem:
         return Design(self.plant, self.gains(values), source="design search")
 
     def settings(self, refined: bool = False) -> RunSettings:
-        p = self.plan
-        base = RunSettings(t_end=p.t_end, dt=p.dt, dz=p.dz, store_every=p.store_every)
-        return replace(base, dt=p.dt / 2, store_every=2 * p.store_every) if refined else base
+        return self.plan.settings(refined)
 
     def to_dict(self) -> dict[str, Any]:
         return {"plant": self.plant.to_dict(), "base_gains": self.base.to_dict(), "space": self.space.to_dict(),

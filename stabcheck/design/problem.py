@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from stabcheck.model.conditions import MODES
+from stabcheck.validation.simulation import RunSettings
 
 __all__ = ["Requirements", "SimulationPlan", "Objective", "OBJECTIVE_TERMS", "parse_objective"]
 
@@ -85,9 +86,9 @@ class SimulationPlan:
     """
 
     t_end: float = 5.0
-    dt: float = 1e-4
-    dz: float = 0.05
-    store_every: int = 10
+    dt: float = RunSettings.dt
+    dz: float = RunSettings.dz
+    store_every: int = RunSettings.store_every
     drawn: int = 4
     amplitude_fraction: float = 0.5
     velocity_fraction: float = 1.0
@@ -95,9 +96,10 @@ class SimulationPlan:
     include_paper_case: bool = True
 
     def __post_init__(self) -> None:
-        _require_positive(self, ("t_end", "dt", "dz"))
-        if int(self.store_every) != self.store_every or self.store_every < 1:
-            raise ValueError(f"SimulationPlan.store_every = {self.store_every!r} must be a positive integer")
+        try:
+            self.settings()  # t_end, dt, dz and store_every checked as the simulator checks them
+        except ValueError as exc:
+            raise ValueError(str(exc).replace("RunSettings.", "SimulationPlan.")) from None
         if int(self.drawn) != self.drawn or self.drawn < 0:
             raise ValueError(f"SimulationPlan.drawn = {self.drawn!r} must be an integer >= 0")
         if not self.include_paper_case and self.drawn == 0:
@@ -112,6 +114,11 @@ class SimulationPlan:
     @property
     def size(self) -> int:
         return int(self.include_paper_case) + int(self.drawn)
+
+    def settings(self, refined: bool = False) -> RunSettings:
+        """The simulator's settings of each candidate's runs (``refined``: dt halved, the stored instants kept)."""
+        base = RunSettings(t_end=self.t_end, dt=self.dt, dz=self.dz, store_every=self.store_every)
+        return base.with_(dt=self.dt / 2, store_every=2 * self.store_every) if refined else base
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
