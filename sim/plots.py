@@ -20,6 +20,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
+from stabcheck.files import save_figure
+
 from .trajectory import Trajectory
 
 __all__ = ["surface_figure", "boundary_figure", "signal_figure", "paper_figures", "MAX_SURFACE_TIMES"]
@@ -100,10 +102,8 @@ def paper_figures(controlled: Trajectory | None, free: Trajectory | None, direct
     written: list[Path] = []
 
     def save(fig: Figure, name: str) -> None:
-        path = directory / name
-        fig.savefig(path, dpi=110)
+        written.append(save_figure(fig, directory / name, dpi=110))
         plt.close(fig)
-        written.append(path)
 
     if free is not None:
         B = float(free.made_with[1].B)
