@@ -303,9 +303,9 @@ def half_step_check(plant: Plant, gains: Gains, traj: Trajectory, *, rtol: float
     and compare the two on the common window, sampled every ``sample_interval`` (default the
     run's stored spacing if at most 0.01 s, which needs no second run at dt; else 0.01 s); converged
     when every compared quantity agrees to ``rtol`` of its size over that window (:class:`HalfStepCheck`)."""
-    par = traj.parameters
-    dt = float(par["dt"])
-    every = int(par["store_every"])
+    ran = traj.made_with[2]
+    dt = ran.dt
+    every = ran.store_every
     if sample_interval is None:
         # the run's own spacing (no second run at dt), unless it stored too little to compare
         sample_interval = dt * every if dt * every <= 0.01 * (1 + 1e-9) else 0.01
@@ -313,9 +313,9 @@ def half_step_check(plant: Plant, gains: Gains, traj: Trajectory, *, rtol: float
     interval = per * dt
     kwargs = dict(run_kwargs)
     kwargs.update(dt=dt / 2, store_every=2 * per)
-    kwargs.setdefault("t_end", float(par["t_end"]))
-    kwargs.setdefault("dz", float(par["dz"]))
-    kwargs.setdefault("loop", par.get("loop", "continuous"))
+    kwargs.setdefault("t_end", ran.t_end)
+    kwargs.setdefault("dz", ran.dz)
+    kwargs.setdefault("loop", ran.loop)
     coarse = traj if every == per else simulate(plant, gains, **(dict(kwargs) | {"dt": dt, "store_every": per}))
     fine = simulate(plant, gains, **kwargs)
     base_nodes = traj.z.size
