@@ -26,6 +26,7 @@ from .converge import half_step_check
 from .fast import FastRun, compare_runs, simulate_fast
 from .monitors import Monitors, compute_monitors
 from .run import simulate
+from .settings import SimSettings
 from .trajectory import Trajectory
 
 __all__ = ["ContinuousRun", "continuous_loop", "METHOD_ROS2", "METHOD_FAST"]
@@ -82,8 +83,8 @@ def _fast_verdict(coarse: FastRun, fine: FastRun, rtol: float) -> tuple[bool, di
                        "checks": coarse.checks.to_dict()}
 
 
-def continuous_loop(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float = 0.05, rtol: float = 1e-2,
-                    pddot_estimate: str = "model", **options: Any) -> ContinuousRun:
+def continuous_loop(plant: Plant, gains: Gains, *, dt: float = SimSettings.dt, dz: float = SimSettings.dz,
+                    rtol: float = 1e-2, pddot_estimate: str = "model", **options: Any) -> ContinuousRun:
     """The continuous-time closed loop by ROS2 where dt resolves it, else by the fast-Nussbaum method.
 
     ``options`` are those of :func:`sim.simulate` (``t_end``, ``p0``, ``disturbance``, ``omega_x``, ``x0``,

@@ -40,6 +40,7 @@ from stabcheck.model.params import Gains, Plant
 from .grid import Grid
 from .monitors import compute_monitors
 from .run import DEFAULT_LOOP, paper_initial_deflection, simulate, simulate_ensemble
+from .settings import SimSettings
 from .trajectory import Trajectory
 
 __all__ = ["convergence_study", "ConvergenceReport", "Ladder", "QUANTITIES", "PerturbationStatistics",
@@ -340,9 +341,10 @@ def half_step_check(plant: Plant, gains: Gains, traj: Trajectory, *, rtol: float
                          tuple(problems))
 
 
-def convergence_study(plant: Plant, gains: Gains, *, dt: float = 1e-4, dz: float = 0.05, levels: int = 3,
-                      t_end: float = 20.0, sample_interval: float = 0.01, rtol: float = 1e-2,
-                      min_ratio: float = 1.5, time_tolerance: float | None = None, noise_floor: float = 1e-6,
+def convergence_study(plant: Plant, gains: Gains, *, dt: float = SimSettings.dt, dz: float = SimSettings.dz,
+                      levels: int = 3, t_end: float = SimSettings.t_end, sample_interval: float = 0.01,
+                      rtol: float = 1e-2, min_ratio: float = 1.5, time_tolerance: float | None = None,
+                      noise_floor: float = 1e-6,
                       perturbations: int = 0, perturbation_size: float = 1e-9, seed: int = 2020,
                       progress: Callable[[float], None] | None = None, **run_kwargs: Any) -> ConvergenceReport:
     """Run the three ladders (``levels`` runs each, halving dt, dz, and both) and compare them.

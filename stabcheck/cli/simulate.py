@@ -27,6 +27,9 @@ from stabcheck.cli.progress import Progress
 from stabcheck.files import check_output_dir, check_output_file
 from stabcheck.model.params import resolve_design
 
+#: the simulator's defaults (each written once, in sim.SimSettings)
+DEFAULTS = sim.SimSettings()
+
 HELP = "simulate the closed loop (or the free string, --free) by finite differences"
 
 EXAMPLES = """\
@@ -45,9 +48,12 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
                            help="Nussbaum gain omega_x of (25) (default: the gains' omega_x, 1 for the paper)")
     sim_group.add_argument("--x0", type=float, default=0.0, metavar="X", help="x(0) (default 0)")
     sim_group.add_argument("--ub0", type=float, default=0.0, metavar="U", help="ub(0) (default 0)")
-    sim_group.add_argument("--t-end", type=float, default=20.0, metavar="T", help="horizon in s (default 20)")
-    sim_group.add_argument("--dt", type=float, default=1e-4, metavar="DT", help="time step (default 1e-4)")
-    sim_group.add_argument("--dz", type=float, default=0.05, metavar="DZ", help="grid spacing (default 0.05)")
+    sim_group.add_argument("--t-end", type=float, default=DEFAULTS.t_end, metavar="T",
+                           help=f"horizon in s (default {DEFAULTS.t_end:g})")
+    sim_group.add_argument("--dt", type=float, default=DEFAULTS.dt, metavar="DT",
+                           help=f"time step (default {DEFAULTS.dt:g})")
+    sim_group.add_argument("--dz", type=float, default=DEFAULTS.dz, metavar="DZ",
+                           help=f"grid spacing (default {DEFAULTS.dz:g})")
     sim_group.add_argument("--pddot", choices=("model", "difference"), default="model",
                            help="how the controller obtains p_tt'(s,t) for (20): from the semi-discrete model "
                                 "(default) or a causal difference of p_t'(s,t)")
@@ -68,8 +74,8 @@ def register(subparsers: Any, common: Callable[..., argparse.ArgumentParser]) ->
                                    epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--free", action="store_true", help="u = 0: the string without control")
     add_run_options(parser)
-    parser.add_argument("--store-every", type=int, default=10, metavar="K",
-                        help="store every K-th time level (default 10)")
+    parser.add_argument("--store-every", type=int, default=DEFAULTS.store_every, metavar="K",
+                        help=f"store every K-th time level (default {DEFAULTS.store_every})")
     parser.add_argument("--save", metavar="FILE.npz", default=None, help="save the trajectory")
     parser.add_argument("--plots", metavar="DIR", default=None,
                         help="write the paper's Figures 2-7 and x(t), N(x(t)) as PNG files (runs the free "

@@ -26,6 +26,9 @@ from stabcheck.validation.simulation import REFUSALS, RunSettings
 from stabcheck.validation.summary import ExamplesSummary, summarise_examples
 from stabcheck.validation.verdicts import HOLDS, VIOLATED
 
+#: the simulator's defaults (each written once, in sim.SimSettings)
+DEFAULTS = RunSettings()
+
 EXAMPLES = """\
 examples:
   python -m stabcheck validate --gains paper                    paper mode: no valid constants exist
@@ -64,11 +67,11 @@ def register(sub: Any, common_parser: Any) -> None:
     sim.add_argument("--omega-x", type=float, metavar="W", help="Nussbaum gain omega_x (25) (default: gains)")
     sim.add_argument("--x0", type=float, default=0.0, help="x(0), the Nussbaum state (default 0)")
     sim.add_argument("--ub0", type=float, default=0.0, help="ub(0), the command (default 0)")
-    sim.add_argument("--t-end", type=float, default=20.0, help="horizon [s] (default 20)")
-    sim.add_argument("--dt", type=float, default=1e-4, help="time step [s] (default 1e-4)")
-    sim.add_argument("--dz", type=float, default=0.05, help="grid spacing [m] (default 0.05)")
-    sim.add_argument("--store-every", type=int, default=10, metavar="K",
-                     help="store every K-th level; H' is differenced over K dt (default 10)")
+    sim.add_argument("--t-end", type=float, default=DEFAULTS.t_end, help=f"horizon [s] (default {DEFAULTS.t_end:g})")
+    sim.add_argument("--dt", type=float, default=DEFAULTS.dt, help=f"time step [s] (default {DEFAULTS.dt:g})")
+    sim.add_argument("--dz", type=float, default=DEFAULTS.dz, help=f"grid spacing [m] (default {DEFAULTS.dz:g})")
+    sim.add_argument("--store-every", type=int, default=DEFAULTS.store_every, metavar="K",
+                     help=f"store every K-th level; H' is differenced over K dt (default {DEFAULTS.store_every})")
     sim.add_argument("--controller-uses-d", action="store_true",
                      help="let the controller's p_tt'(s,t) estimate use the true d(t)")
     sim.add_argument("--no-disturbance", action="store_true",
