@@ -367,8 +367,8 @@ def main() -> int:
     t_string /= args.lanes
 
     print(f"\n{args.lanes} trajectories of {args.t_end:g} s ({levels} levels, n = {n} cells), per trajectory:")
+    # % of 16: of the 16 GFLOP/s ceiling of separate add/mul instructions on ymm (the kernel's own code)
     header = f"  {'part':<24}{'CPU ms':>9}{'ns/level':>10}{'flops/level':>13}{'GFLOP/s':>9}{'% of 16':>9}"
-    print(header)
 
     def row(name: str, seconds: float, fl: int | None) -> None:
         ns = 1e9 * seconds / levels
