@@ -49,9 +49,9 @@ the default dz = 0.05:
 * control law: gamma2 and its four partials 52 (2 divisions), the rest of (7)-(25) 46
   (5 divisions) and cos x: 98;
 * controller, continuous (ROS2): the Jacobian 32 (cos x, sin x), its eigenvalues 7 (sqrt),
-  the rates 5 (sqrt), two 2x2 W-solves 13 each, the stage state 5 (and a tanh), the
-  extrapolated measurements 12, the second control-law call 98 (cos x), the stage
-  right-hand side 4, the update 10: 199;
+  the rates 5 (sqrt), two 2x2 W-solves 13 each, the stage state and its input 7 (and a
+  tanh), the extrapolated measurements 12, the second control-law call 98 (cos x), the
+  stage right-hand side 4, the update 10: 201;
 * controller, sampled (AB2): the Jacobian, eigenvalues and rates 44, the update 10: 54, and,
   at a level whose step is not tiny (dt |lambda| >= 0.05), the explicit-limit test:
   two AB2 roots of 25 flops (a complex sqrt, two complex moduli and a log each) -- the
@@ -122,7 +122,7 @@ def flops(n: int) -> dict[str, dict[str, int]]:
     measure = 42
     law = 98
     monitors = 14
-    return {"continuous": {"string": string, "measurements": measure, "law": law, "controller": 199,
+    return {"continuous": {"string": string, "measurements": measure, "law": law, "controller": 201,
                            "monitors": monitors},
             "sampled": {"string": string, "measurements": measure, "law": law, "controller": 54,
                         "monitors": monitors}}
