@@ -19,8 +19,8 @@ Where the time goes.  Each part is timed alone, in a compiled loop of its own th
 kernel's own function on the inputs one trajectory met (recorded at every level of a 2 s run of
 the workload's first lane, replayed to one ``--t-end`` trajectory's number of levels):
 
-* ``string``: the string's update for all lanes, as a copy of advance_block's four loops
-  (interior nodes, the running sum, the tip node, the central velocities), asserted
+* ``string``: the string's update for all lanes, the kernel's own :func:`sim.scheme.string_step`
+  (interior nodes with their running sum, the tip node) and the central velocities, asserted
   to reproduce the free string's levels bit for bit;
 * ``law``: :func:`sim.control.control_law_given_u`, once per level (both loops) and once more
   inside the continuous loop's controller step (counted there);
@@ -103,7 +103,8 @@ from sim.controller import (
     monitor_level,
 )
 from sim.run import _prepare
-from sim.scheme import SIG, _scheme_coefficients, advance_block
+from sim.settings import SimSettings
+from sim.scheme import SIG, _scheme_coefficients, advance_block, string_step
 from stabcheck.campaign.cases import drawn_cases
 from stabcheck.campaign.spec import load_spec
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
@@ -157,10 +158,10 @@ def _fma_peak(x: NDArray[np.float64], reps: int) -> float:  # pragma: no cover -
 @njit
 def string_levels(pm: NDArray[np.float64], pc: NDArray[np.float64], d_arr: NDArray[np.float64],
                   plant: NDArray[np.float64], levels: int) -> float:  # pragma: no cover - compiled
-    """advance_block's string loops alone (free string, u = 0), ``levels`` levels of every lane (in place)."""
-    m, c, T, M, dz, dt = plant[0], plant[1], plant[2], plant[3], plant[4], plant[5]
-    (mass_tip, damp_tip, dt2, inv_dz, inv_dz2, inv_2dz, inv_2dt, inv_m, inv_mass_tip, inv_int,
-     a_side, a_mid, a_prev, inv_tip, coef_tip) = _scheme_coefficients(m, c, T, M, dz, dt)
+    """advance_block's string step alone (its own :func:`sim.scheme.string_step`, then the central
+    velocities; free string, u = 0), ``levels`` levels of every lane (in place)."""
+    co = _scheme_coefficients(plant[0], plant[1], plant[2], plant[3], plant[4], plant[5])
+    inv_2dt = co[6]
     n = pc.shape[0] - 1
     K = pc.shape[1]
     W = np.empty((3, n + 1, K))
@@ -168,28 +169,18 @@ def string_levels(pm: NDArray[np.float64], pc: NDArray[np.float64], d_arr: NDArr
     W[1] = pc
     v = np.empty((n + 1, K))
     total = np.zeros(K)
+    force = np.zeros(K)
+    no_space = np.zeros((0, n + 1))
+    no_time = np.zeros((0, 1))
     ia, ib, ic = 0, 1, 2
     check = 0.0
     for k in range(levels):
-        pm_ = W[ia]
-        pc_ = W[ib]
-        pn = W[ic]
         for j in range(K):
-            pn[0, j] = 0.0
-            total[j] = 0.0
-        for i in range(1, n):
-            for j in range(K):
-                pn[i, j] = a_side * (pc_[i + 1, j] + pc_[i - 1, j]) + a_mid * pc_[i, j] - a_prev * pm_[i, j]
-        for i in range(1, n):
-            for j in range(K):
-                total[j] += pn[i, j]
-        for j in range(K):
-            force = 0.0 + d_arr[j, k] - T * (pc_[n, j] - pc_[n - 1, j]) * inv_dz
-            pn[n, j] = (dt2 * force + 2.0 * mass_tip * pc_[n, j] - coef_tip * pm_[n, j]) * inv_tip
-            total[j] += pn[n, j]
+            force[j] = d_arr[j, k]
+        string_step(W, ia, ib, ic, force, co, no_space, no_time, k, total)
         for i in range(n + 1):
             for j in range(K):
-                v[i, j] = (pn[i, j] - pm_[i, j]) * inv_2dt
+                v[i, j] = (W[ic, i, j] - W[ia, i, j]) * inv_2dt
         check += total[0] + v[n, 0]
         tmp = ia
         ia = ib
@@ -295,8 +286,9 @@ def record(traj: Any) -> NDArray[np.float64]:
 def block_signature() -> tuple[Any, ...]:
     """advance_block's argument types as advance_blocks calls it: each blocked array less its first axis."""
     outer = sim.scheme.advance_blocks.signatures[0]
-    # k_start, k_stop, final, plant, consts, free, pddot_mode, uses_d, store_every, loop: not blocked
-    shared = {6, 7, 8, 9, 10, 11, 12, 13, 15, 22}
+    # k_start, k_stop, final, plant, consts, free, pddot_mode, uses_d, store_every, loop, src_space, src_time:
+    # not blocked
+    shared = {6, 7, 8, 9, 10, 11, 12, 13, 15, 22, 25, 26}
     return tuple(t if i in shared else types.Array(t.dtype, t.ndim - 1, "C") for i, t in enumerate(outer))
 
 
@@ -345,12 +337,12 @@ def main() -> int:
     steady_ensemble(steady_inputs(2, 0.01), "continuous", free=True)
     short = sim.simulate(PAPER_PLANT, PAPER_GAINS, p0=kw["p0s"][0], omega_x=STEADY_OMEGA_X, t_end=min(2.0, args.t_end),
                          dt=DT, dz=DZ, store_every=1, loop="continuous")
-    setup = _prepare(PAPER_PLANT, PAPER_GAINS, free=False, omega_x=STEADY_OMEGA_X, t_end=1.0, dt=DT, dz=DZ,
-                     store_every=1, controller_uses_d=False, pddot_estimate="model", source=None)
+    setup = _prepare(PAPER_PLANT, PAPER_GAINS, SimSettings(omega_x=STEADY_OMEGA_X, t_end=1.0, dt=DT, dz=DZ,
+                                                           store_every=1), free=False, source=None)
     consts = setup.consts.as_array()
     beta = 3.0 / (2.0 * DZ) / (PAPER_PLANT.as_floats()["M"] + 0.5 * PAPER_PLANT.as_floats()["m"] * DZ)
 
-    # the string alone: a copy of advance_block's loops, checked against the kernel's free string
+    # the string alone: the kernel's string step, checked against the kernel's free string
     free = steady_ensemble(steady_inputs(args.lanes, 0.05), "continuous", free=True, store_every=1)
     z_levels = int(round(0.05 / DT))
     traj0 = free.trajectories
