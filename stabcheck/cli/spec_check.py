@@ -168,7 +168,10 @@ def decide_spec(spec: Spec, mode: SpecConditionSet, preset: str | None, paramete
                     points.append(("elimination witness", instance.check(aux.as_fractions())))
     decision = subset = None
     if solver in ("smt", "both"):
-        decision = smt.decide(instance, timeout=timeout)
+        # where the elimination has decided, cvc5 starts beside z3 on an infeasible set (it is needed)
+        # and is not asked on a feasible one; the verdict does not depend on it
+        expect = None if elimination is None else not elimination.feasible
+        decision = smt.decide(instance, timeout=timeout, expect_infeasible=expect)
         if decision.verdict == "feasible" and decision.witness is not None:
             points.append(("z3 model, exact", decision.witness))
         elif decision.verdict == "infeasible":

@@ -7,7 +7,10 @@ with each constraint ``(terms, strict)``: ``sum coef * prod x_i^e_i > 0`` (or
 ``>= 0``), ``terms`` a list of ``(exponents, (numerator, denominator))``.  An
 answer is ``("ok", status, model)`` with status sat, unsat, unknown or timeout
 and the model as ``{name: (numerator, denominator)}`` (rational values only),
-or ``("error", message, None)``.
+or ``("error", message, None)``.  After each answer the worker prepares a fresh
+solver for the same unknowns (:class:`Prepared`), so that cvc5's start-up cost
+falls between problems, not on the next one (``--cold``: a new solver per
+problem, built on its time).
 
 The module imports nothing of the package (only cvc5), so a new worker starts
 in the time it takes to load cvc5; it runs apart from the caller because
@@ -30,17 +33,33 @@ LOGIC = "QF_NRA"
 OPTIONS = {"produce-models": "true"}
 
 
-def solve(problem: tuple[tuple[str, ...], list[Any], float]) -> tuple[str, dict[str, tuple[int, int]] | None]:
-    """One conjunction of polynomial constraints: (status, rational model or None)."""
+class Prepared:
+    """A fresh solver with the unknowns declared and cvc5's lazy initialisation done (about 10 ms that
+    otherwise fall on the first assertion), built while the worker waits for its next problem.  A
+    prepared solver serves one problem only, as a new solver would: no push/pop, nothing carried over
+    (cvc5 does not preprocess assertions below a push as it does at the base level)."""
+
+    def __init__(self, names: tuple[str, ...]) -> None:
+        self.names = tuple(names)
+        self.tm = cvc5.TermManager()
+        self.solver = cvc5.Solver(self.tm)
+        self.solver.setLogic(LOGIC)
+        for k, v in OPTIONS.items():
+            self.solver.setOption(k, v)
+        real = self.tm.getRealSort()
+        self.xs = [self.tm.mkConst(real, n) for n in self.names]
+        self.solver.assertFormula(self.tm.mkTrue())   # triggers the initialisation, asserts nothing
+
+
+def solve(problem: tuple[tuple[str, ...], list[Any], float], prepared: Prepared | None = None
+          ) -> tuple[str, dict[str, tuple[int, int]] | None]:
+    """One conjunction of polynomial constraints: (status, rational model or None); ``prepared`` is
+    used if it declares the same unknowns, else a new solver is built."""
     names, constraints, timeout = problem
-    tm = cvc5.TermManager()
-    solver = cvc5.Solver(tm)
-    solver.setLogic(LOGIC)
-    for k, v in OPTIONS.items():
-        solver.setOption(k, v)
+    if prepared is None or prepared.names != tuple(names):
+        prepared = Prepared(names)
+    tm, solver, xs = prepared.tm, prepared.solver, prepared.xs
     solver.setOption("tlimit-per", str(max(1, int(timeout * 1000))))
-    real = tm.getRealSort()
-    xs = [tm.mkConst(real, n) for n in names]
     zero = tm.mkReal(0)
     kind = cvc5.Kind
     for terms, strict in constraints:
@@ -70,22 +89,30 @@ def solve(problem: tuple[tuple[str, ...], list[Any], float]) -> tuple[str, dict[
     return ("timeout" if "TIMEOUT" in explanation or "RESOURCE" in explanation else "unknown"), None
 
 
-def serve(stdin: Any, stdout: Any) -> None:
-    """Say ``"ready"`` (cvc5 is loaded), then answer problems from ``stdin`` until it closes."""
+def serve(stdin: Any, stdout: Any, prepare: bool = True) -> None:
+    """Say ``"ready"`` (cvc5 is loaded), then answer problems from ``stdin`` until it closes (with
+    ``prepare``, a solver for the next problem is built after each answer)."""
     pickle.dump("ready", stdout)
     stdout.flush()
+    prepared: Prepared | None = None
     while True:
         try:
             problem = pickle.load(stdin)
         except (EOFError, pickle.UnpicklingError):
             return
         try:
-            reply: tuple[Any, ...] = ("ok",) + solve(problem)
+            reply: tuple[Any, ...] = ("ok",) + solve(problem, prepared)
         except Exception as exc:  # reported to the parent as an error status, never a verdict
             reply = ("error", f"{type(exc).__name__}: {exc}", None)
         pickle.dump(reply, stdout)
         stdout.flush()
+        if not prepare:
+            continue
+        try:   # the next problem most likely declares the same unknowns: get its solver ready now
+            prepared = Prepared(problem[0])
+        except Exception:  # a failure here only costs the time saved; solve() builds its own
+            prepared = None
 
 
 if __name__ == "__main__":
-    serve(sys.stdin.buffer, sys.stdout.buffer)
+    serve(sys.stdin.buffer, sys.stdout.buffer, prepare="--cold" not in sys.argv[1:])

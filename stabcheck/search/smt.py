@@ -540,40 +540,100 @@ WORKER_SCRIPT = Path(__file__).with_name("cvc5_worker.py")
 
 class Cvc5Worker:
     """A cvc5 worker process (:mod:`stabcheck.search.cvc5_worker`), started on first use and killed at
-    a missed deadline."""
+    a missed deadline.
+
+    A job is :meth:`submit`-ted and its answer :meth:`collect`-ed later, so that the caller can work
+    (z3, the encoding) while cvc5 solves; :meth:`solve` does both.  A job whose answer is no longer
+    wanted is :meth:`abandon`-ed: its answer is read and dropped before the next job is sent (or the
+    worker killed at the job's deadline), so an answer never reaches the wrong question."""
 
     GRACE = 0.5       # seconds beyond the time limit before the worker is killed
     STARTUP = 60.0    # seconds a new worker may take to load cvc5
 
-    def __init__(self) -> None:
+    def __init__(self, prepare: bool = True) -> None:
+        self.prepare = prepare                  # False: a new solver per job, built on the job's time
         self._proc: subprocess.Popen[bytes] | None = None
+        self._ready = False                     # the process has said "ready"
+        self._deadline: float | None = None     # of the job in flight (None: idle)
+        self._failed = False                    # the job could not be sent (collect says "error")
 
-    def _start(self) -> bool:
-        self._proc = subprocess.Popen([sys.executable, str(WORKER_SCRIPT)], stdin=subprocess.PIPE,
-                                      stdout=subprocess.PIPE)
-        assert self._proc.stdout is not None
-        ready, _, _ = select.select([self._proc.stdout], [], [], self.STARTUP)
+    # -- the process ---------------------------------------------------------------------------------
+    def _alive(self) -> bool:
+        return self._proc is not None and self._proc.poll() is None
+
+    def spawn(self) -> None:
+        """Start the process if it is not running (without waiting for cvc5 to load)."""
+        if not self._alive():
+            self.close()
+            command = [sys.executable, str(WORKER_SCRIPT)] + ([] if self.prepare else ["--cold"])
+            self._proc = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+            self._ready = False
+
+    def _await_ready(self) -> bool:
+        if self._alive() and self._ready:
+            return True
+        self.spawn()
+        proc = self._proc
+        assert proc is not None and proc.stdout is not None
+        ready, _, _ = select.select([proc.stdout], [], [], self.STARTUP)
         try:
-            if ready and pickle.load(self._proc.stdout) == "ready":
+            if ready and pickle.load(proc.stdout) == "ready":
+                self._ready = True
                 return True
         except (OSError, EOFError, pickle.UnpicklingError):
             pass
         self.close()
         return False
 
-    def solve(self, names: tuple[str, ...], constraints: Iterable[Constraint], timeout: float
-              ) -> tuple[str, dict[str, Fraction] | None]:
-        """cvc5 on one conjunction: (status, rational model or None); a missed deadline kills the worker."""
-        if (self._proc is None or self._proc.poll() is not None) and not self._start():
-            return "error", None
-        proc = self._proc
-        assert proc is not None and proc.stdin is not None and proc.stdout is not None
+    def fileno(self) -> int | None:
+        """The descriptor an answer arrives on (None when no job is in flight)."""
+        if self._deadline is None or self._failed or self._proc is None or self._proc.stdout is None:
+            return None
+        return self._proc.stdout.fileno()
+
+    @property
+    def busy(self) -> bool:
+        return self._deadline is not None
+
+    @property
+    def deadline(self) -> float:
+        return float("inf") if self._deadline is None else self._deadline
+
+    # -- jobs ----------------------------------------------------------------------------------------
+    def submit(self, names: tuple[str, ...], constraints: Iterable[Constraint], timeout: float) -> None:
+        """Send one conjunction to cvc5 (time limit ``timeout`` seconds); the answer is :meth:`collect`-ed."""
+        if self._deadline is not None:
+            self.collect()     # an abandoned (or uncollected) job: its answer is dropped
         payload = [([(k, (v.numerator, v.denominator)) for k, v in c.poly.terms.items()], c.strict)
                    for c in constraints]
+        self._deadline = time.monotonic() + timeout + self.GRACE
+        self._failed = not self._await_ready()
+        if self._failed:
+            return
+        proc = self._proc
+        assert proc is not None and proc.stdin is not None
         try:
             pickle.dump((names, payload, timeout), proc.stdin)
             proc.stdin.flush()
-            ready, _, _ = select.select([proc.stdout], [], [], timeout + self.GRACE)
+        except OSError:
+            self._failed = True
+        if not self._failed:   # the worker's clock starts when it has the job
+            self._deadline = time.monotonic() + timeout + self.GRACE
+
+    def collect(self) -> tuple[str, dict[str, Fraction] | None]:
+        """The answer of the job in flight: (status, rational model or None); waits until its deadline,
+        then kills the worker and answers ``timeout``."""
+        if self._deadline is None:
+            raise RuntimeError("Cvc5Worker.collect: no job in flight")
+        deadline, failed = self._deadline, self._failed
+        self._deadline, self._failed = None, False
+        if failed:
+            self.close()
+            return "error", None
+        proc = self._proc
+        assert proc is not None and proc.stdout is not None
+        try:
+            ready, _, _ = select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
             if not ready:
                 self.close()
                 return "timeout", None
@@ -586,15 +646,168 @@ class Cvc5Worker:
         status, model = reply[1], reply[2]
         return status, (None if model is None else {k: Fraction(*v) for k, v in model.items()})
 
+    def abandon(self) -> None:
+        """The job in flight is no longer wanted: its answer is dropped when the worker is next used."""
+
+    def solve(self, names: tuple[str, ...], constraints: Iterable[Constraint], timeout: float
+              ) -> tuple[str, dict[str, Fraction] | None]:
+        """cvc5 on one conjunction: (status, rational model or None); a missed deadline kills the worker."""
+        self.submit(names, constraints, timeout)
+        return self.collect()
+
     def close(self) -> None:
         if self._proc is not None:
             if self._proc.poll() is None:
                 self._proc.kill()
             self._proc.wait(timeout=5)
         self._proc = None
+        self._ready = False
 
 
-_WORKER = Cvc5Worker()
+class _Synchronous:
+    """Adapts an object with only ``solve(names, constraints, timeout)`` (a stand-in solver) to the
+    job interface of :class:`Cvc5Worker`: the job is solved when it is collected."""
+
+    def __init__(self, solver: Any) -> None:
+        self.solver = solver
+        self._job: tuple[Any, ...] | None = None
+
+    def fileno(self) -> int | None:
+        return None
+
+    @property
+    def busy(self) -> bool:
+        return self._job is not None
+
+    @property
+    def deadline(self) -> float:
+        return float("inf")
+
+    def spawn(self) -> None:
+        pass
+
+    def submit(self, names: tuple[str, ...], constraints: Iterable[Constraint], timeout: float) -> None:
+        self._job = (names, list(constraints), timeout)
+
+    def collect(self) -> tuple[str, dict[str, Fraction] | None]:
+        job, self._job = self._job, None
+        assert job is not None
+        status, model = self.solver.solve(*job)
+        return status, model
+
+    def abandon(self) -> None:
+        self._job = None
+
+
+class Cvc5Pool:
+    """Up to ``size`` cvc5 workers that decide the cases of an encoding side by side (each case is an
+    independent question; the machine's cores, not the solver, bound how many run at once)."""
+
+    def __init__(self, size: int = 2) -> None:
+        if size < 1:
+            raise ValueError(f"Cvc5Pool: size must be >= 1, got {size}")
+        self.workers: list[Any] = [Cvc5Worker() for _ in range(size)]
+
+    @classmethod
+    def of(cls, workers: Iterable[Any]) -> Cvc5Pool:
+        pool = cls(1)
+        pool.workers = [w if hasattr(w, "submit") else _Synchronous(w) for w in workers]
+        return pool
+
+    def close(self) -> None:
+        for w in self.workers:
+            if isinstance(w, Cvc5Worker):
+                w.close()
+
+
+#: cvc5 workers that decide cases side by side (two: the cores of a small machine)
+CVC5_WORKERS = 2
+_POOL = Cvc5Pool(CVC5_WORKERS)
+
+
+def _as_pool(worker: Cvc5Worker | Cvc5Pool | Any | None, parallel: bool = True) -> Cvc5Pool:
+    """The pool a decision uses: the module's (the first worker only if not ``parallel``), a given pool,
+    or a pool of the one given worker (a real one, or any object with ``solve``)."""
+    if worker is None:
+        return _POOL if parallel else Cvc5Pool.of(_POOL.workers[:1])
+    if isinstance(worker, Cvc5Pool):
+        return worker if parallel else Cvc5Pool.of(worker.workers[:1])
+    return Cvc5Pool.of([worker])
+
+
+class _Cvc5Cases:
+    """cvc5 on every case of an encoding, the cases spread over a pool's workers: each case is asked in
+    cvc5's form first (``CVC5_FIRST_SHARE`` of the time), and in z3's form if that gives timeout or
+    unknown.  :meth:`finish` gives the statuses in case order up to the first that is not unsat, and
+    that case's model: the same answer as asking the cases one after another and stopping there."""
+
+    def __init__(self, pool: Cvc5Pool, names: tuple[str, ...], kept: Encoding, divided: Encoding,
+                 timeout: float) -> None:
+        self.pool, self.names, self.timeout = pool, names, timeout
+        self.forms = list(zip(kept.cases, divided.cases, strict=True))
+        self.todo = list(range(len(self.forms)))          # cases not yet sent
+        self.running: dict[int, tuple[Any, int, int]] = {}  # worker slot -> (worker, case, stage)
+        self.final: dict[int, tuple[str, dict[str, Fraction] | None]] = {}
+        for w in pool.workers:   # start every process before waiting for any to load cvc5
+            w.spawn()
+        self._fill()
+
+    def _send(self, slot: int, case: int, stage: int) -> None:
+        worker = self.pool.workers[slot]
+        form = self.forms[case][stage]
+        share = CVC5_FIRST_SHARE if stage == 0 else 1 - CVC5_FIRST_SHARE
+        worker.submit(self.names, form.constraints, self.timeout * share)
+        self.running[slot] = (worker, case, stage)
+
+    def _fill(self) -> None:
+        for slot in range(len(self.pool.workers)):
+            if slot not in self.running and self.todo and not self._settled():
+                self._send(slot, self.todo.pop(0), 0)
+
+    def _settled(self) -> bool:
+        """A case below every open one is not unsat: the rest cannot change the answer."""
+        open_cases = set(self.todo) | {case for _, case, _ in self.running.values()}
+        bad = [c for c, (s, _) in self.final.items() if s != "unsat"]
+        return bool(bad) and (not open_cases or min(bad) < min(open_cases))
+
+    def _next_answer(self) -> int:
+        """The slot of a worker whose answer is in (or whose deadline has passed)."""
+        for slot, (worker, _, _) in self.running.items():
+            if worker.fileno() is None:
+                return slot
+        fds = {worker.fileno(): slot for slot, (worker, _, _) in self.running.items()}
+        wait = max(0.0, min(w.deadline for w, _, _ in self.running.values()) - time.monotonic())
+        ready, _, _ = select.select(list(fds), [], [], wait)
+        if ready:
+            return fds[ready[0]]
+        return min(self.running, key=lambda s: self.running[s][0].deadline)
+
+    def finish(self) -> tuple[list[str], dict[str, Fraction] | None]:
+        while self.running:
+            slot = self._next_answer()
+            worker, case, stage = self.running.pop(slot)
+            status, model = worker.collect()
+            if stage == 0 and status in ("timeout", "unknown"):
+                self._send(slot, case, 1)
+                continue
+            self.final[case] = (status, model)
+            if self._settled():
+                self.abandon()
+                break
+            self._fill()
+        statuses: list[str] = []
+        for case in range(len(self.forms)):
+            status, model = self.final[case]
+            statuses.append(status)
+            if status != "unsat":
+                return statuses, model
+        return statuses, None
+
+    def abandon(self) -> None:
+        for worker, _, _ in self.running.values():
+            worker.abandon()
+        self.running.clear()
+        self.todo.clear()
 
 
 # --- the decision ----------------------------------------------------------------------
@@ -698,9 +911,19 @@ def _witness(instance: SpecInstance, subset: tuple[str, ...], names: tuple[str, 
 
 
 def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout: float = DEFAULT_TIMEOUT,
-           solvers: tuple[str, ...] = ("z3", "cvc5"), worker: Cvc5Worker | None = None) -> SmtDecision:
-    """Decide exactly whether the conditions in ``subset`` (default: all) can hold together."""
-    worker = worker or _WORKER
+           solvers: tuple[str, ...] = ("z3", "cvc5"), worker: Cvc5Worker | Cvc5Pool | None = None, *,
+           expect_infeasible: bool | None = None, parallel: bool = True) -> SmtDecision:
+    """Decide exactly whether the conditions in ``subset`` (default: all) can hold together.
+
+    The verdict is the same whatever the schedule; only the wall time changes.  With ``parallel``
+    the cases go to cvc5 side by side (the workers of the pool) and cvc5 works while z3 does:
+    it is asked before z3 starts if ``expect_infeasible`` (e.g. the exact elimination has said so:
+    cvc5 is then needed), once z3 has answered unsat on the first of several cases if it is None,
+    and only after z3 if it is False (a feasible design never needs cvc5).  An answer that turns out
+    not to be needed is dropped.  ``parallel=False`` is the serial arrangement: cvc5 after z3, one
+    worker, one case after another.
+    """
+    pool = _as_pool(worker, parallel)
     kept = encode(instance, subset, divide_monomials=False)
     encoding = kept.divided()
     chosen = encoding.subset
@@ -713,6 +936,17 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
             runs.append(SolverRun(solver, "unsat", 0.0, ("constant condition false",)))
         return SmtDecision("infeasible", chosen, f"{bad} contains no unknown and fails exactly at these "
                            "parameters", tuple(runs), cases=descriptions)
+    cvc5_jobs: _Cvc5Cases | None = None
+    cvc5_start = 0.0
+
+    def start_cvc5() -> None:
+        nonlocal cvc5_jobs, cvc5_start
+        if cvc5_jobs is None and "cvc5" in solvers:
+            cvc5_start = time.perf_counter()
+            cvc5_jobs = _Cvc5Cases(pool, names, kept, encoding, timeout * CVC5_FULL_SHARE)
+
+    if parallel and expect_infeasible:
+        start_cvc5()
     z3_status: list[str] = []
     start = time.perf_counter()
     witness: SpecPointCheck | None = None
@@ -723,7 +957,11 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
             witness = _witness(instance, chosen, names, case, model, timeout)
             if witness is not None:
                 break
+        if parallel and expect_infeasible is None and status == "unsat" and len(z3_status) < len(encoding.cases):
+            start_cvc5()
     z3_run = SolverRun("z3", _overall(z3_status), time.perf_counter() - start, tuple(z3_status))
+    if z3_run.status != "unsat" and cvc5_jobs is not None:
+        cvc5_jobs.abandon()     # cvc5's answers are not needed: no verdict of infeasibility can follow
     if witness is not None:
         return SmtDecision("feasible", chosen, "an exact rational point satisfies every condition "
                            "(found from a z3 model, checked in Fraction arithmetic)", (z3_run,), witness,
@@ -737,18 +975,19 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
         return SmtDecision("undecided", chosen, f"z3 answered {z3_run.status} on some case "
                            f"({', '.join(z3_status)}): no verdict", tuple(runs), cases=descriptions)
     if "cvc5" in solvers:
-        start = time.perf_counter()
-        cvc5_status, cvc5_model = _cvc5_cases(worker, names, kept, encoding, timeout * CVC5_FULL_SHARE)
+        start_cvc5()
+        assert cvc5_jobs is not None
+        cvc5_status, cvc5_model = cvc5_jobs.finish()
         on_subset: tuple[str, ...] = ()
         if "sat" not in cvc5_status and any(st != "unsat" for st in cvc5_status):
             # a subset's infeasibility implies the set's: ask cvc5 about the subset that z3 finds infeasible
-            core = z3_core(instance, chosen, timeout, worker)
+            core = z3_core(instance, chosen, timeout)
             if core is not None and len(core) < len(chosen):
                 core_kept = encode(instance, core, divide_monomials=False)
-                cvc5_status, cvc5_model = _cvc5_cases(worker, names, core_kept, core_kept.divided(),
-                                                      timeout * (1 - CVC5_FULL_SHARE))
+                cvc5_status, cvc5_model = _Cvc5Cases(pool, names, core_kept, core_kept.divided(),
+                                                     timeout * (1 - CVC5_FULL_SHARE)).finish()
                 on_subset = core
-        run = SolverRun("cvc5", _overall(cvc5_status), time.perf_counter() - start, tuple(cvc5_status))
+        run = SolverRun("cvc5", _overall(cvc5_status), time.perf_counter() - cvc5_start, tuple(cvc5_status))
         runs.append(run)
         if run.status == "sat":
             point = None if cvc5_model is None else _exact_or_none(instance, chosen, cvc5_model)
@@ -771,22 +1010,9 @@ def decide(instance: SpecInstance, subset: Iterable[str] | None = None, timeout:
                        tuple(runs), cases=descriptions)
 
 
-def _cvc5_cases(worker: Cvc5Worker, names: tuple[str, ...], kept: Encoding, divided: Encoding, timeout: float
-                ) -> tuple[list[str], dict[str, Fraction] | None]:
-    """cvc5 on every case (its own form first, then the divided one), stopping at the first non-unsat."""
-    statuses: list[str] = []
-    for case, other in zip(kept.cases, divided.cases, strict=True):
-        status, model = worker.solve(names, case.constraints, timeout * CVC5_FIRST_SHARE)
-        if status in ("timeout", "unknown"):
-            status, model = worker.solve(names, other.constraints, timeout * (1 - CVC5_FIRST_SHARE))
-        statuses.append(status)
-        if status != "unsat":
-            return statuses, model
-    return statuses, None
-
-
 def z3_core(instance: SpecInstance, subset: Iterable[str] | None = None, timeout: float = DEFAULT_TIMEOUT,
-            worker: Cvc5Worker | None = None, witnesses: dict[str, SpecPointCheck | None] | None = None
+            worker: Cvc5Worker | Cvc5Pool | None = None,
+            witnesses: dict[str, SpecPointCheck | None] | None = None
             ) -> tuple[str, ...] | None:
     """A subset that z3 finds infeasible and minimal for deletion (None if z3 does not find the set
     infeasible); ``witnesses`` collects, for each kept condition, an exact point of the rest."""
@@ -856,7 +1082,7 @@ class InfeasibleSubset:
 
 
 def irreducible_subset(instance: SpecInstance, subset: Iterable[str] | None = None,
-                       timeout: float = DEFAULT_TIMEOUT, worker: Cvc5Worker | None = None
+                       timeout: float = DEFAULT_TIMEOUT, worker: Cvc5Worker | Cvc5Pool | None = None
                        ) -> InfeasibleSubset | None:
     """An irreducible infeasible subset by deletion (z3 guides; the result is certified by both solvers
     and by exact witnesses that dropping any one of its conditions leaves a feasible set)."""
@@ -865,7 +1091,7 @@ def irreducible_subset(instance: SpecInstance, subset: Iterable[str] | None = No
     if core is None:
         return None
     current = list(core)
-    full = decide(instance, current, timeout, worker=worker)
+    full = decide(instance, current, timeout, worker=worker, expect_infeasible=True)   # z3 has said so
     if full.verdict != "infeasible":
         return None
     return InfeasibleSubset(tuple(current), full, {n: witnesses.get(n) for n in current})
