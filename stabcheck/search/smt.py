@@ -251,13 +251,39 @@ def _branch_nodes(node: Node) -> list[Call]:
     return found
 
 
-class _Converter:
-    """Rational form N/D (with the sign of D) of a folded expression under one branch choice."""
+def _choice_free(expressions: Iterable[Node]) -> dict[int, Node]:
+    """The subexpressions of ``expressions`` that contain no abs/max/min of an unknown (their rational
+    form is the same in every case), by ``id`` (the dict keeps them alive, so no id is reused)."""
+    free: dict[int, Node] = {}
 
-    def __init__(self, names: tuple[str, ...], choice: Mapping[Call, int]) -> None:
+    def walk(node: Node) -> tuple[bool, bool]:   # (mentions an unknown, choice-free)
+        results = [walk(c) for c in children(node)]
+        mentions = isinstance(node, Sym) or any(m for m, _ in results)
+        ok = all(f for _, f in results) and not (isinstance(node, Call) and node.fn in ("abs", "max", "min")
+                                                 and mentions)
+        if ok:
+            free[id(node)] = node
+        return mentions, ok
+
+    for expr in expressions:
+        walk(expr)
+    return free
+
+
+class _Converter:
+    """Rational form N/D (with the sign of D) of a folded expression under one branch choice.
+
+    ``shared`` carries the forms of the choice-free subexpressions ``free`` from one case to the next
+    (with the denominators they add, replayed in order): every case gives the same constraints as a
+    conversion from scratch, the shared parts are converted once."""
+
+    def __init__(self, names: tuple[str, ...], choice: Mapping[Call, int], free: Mapping[int, Node] | None = None,
+                 shared: dict[int, tuple[Poly, Poly, int, list[tuple[Poly, int, str]]]] | None = None) -> None:
         self.names, self.n, self.choice = names, len(names), choice
         self.index = {name: i for i, name in enumerate(names)}
         self.denominators: list[tuple[Poly, int, str]] = []
+        self.free = free if free is not None else {}
+        self.shared = shared if shared is not None else {}
 
     def sign(self, node: Node) -> int:
         s = sign_set(node, lambda _name: POS)
@@ -272,6 +298,19 @@ class _Converter:
         return node.args[i]
 
     def rational(self, node: Node) -> tuple[Poly, Poly, int]:
+        key = id(node)
+        if key not in self.free or self.free[key] is not node:
+            return self._rational(node)
+        hit = self.shared.get(key)
+        if hit is not None:
+            self.denominators.extend(hit[3])
+            return hit[0], hit[1], hit[2]
+        mark = len(self.denominators)
+        N, D, s = self._rational(node)
+        self.shared[key] = (N, D, s, self.denominators[mark:])
+        return N, D, s
+
+    def _rational(self, node: Node) -> tuple[Poly, Poly, int]:
         one = Poly.const(self.n, Fraction(1))
         if isinstance(node, Num):
             return Poly.const(self.n, node.value), one, 1
@@ -395,9 +434,11 @@ def _encode(instance: SpecInstance, subset: Iterable[str] | None) -> Encoding:
         if u.upper is not None:
             domain.append(Constraint(Poly.const(n, u.upper) - x, False, None, f"{u.name} <= {u.upper}"))
     cases = []
+    free = _choice_free(list(live.values()) + [a for b in branches for a in b.args])
+    shared: dict[int, tuple[Poly, Poly, int, list[tuple[Poly, int, str]]]] = {}
     for combo in itertools.product(*(range(k) for k in sizes)):
         choice = dict(zip(branches, combo, strict=True))
-        conv = _Converter(names, choice)
+        conv = _Converter(names, choice, free, shared)
         constraints: list[Constraint] = list(domain)
         described = []
         for b, i in choice.items():   # the case conditions: the chosen branch is the right one
