@@ -2,8 +2,9 @@
 
 Run:  python benchmarks/bench_specs.py [--designs N]
 
-Prints, all measured in this run, with the load average of the machine (medians over designs,
-feasible and infeasible designs apart; every worker is started before timing):
+Prints, all measured in this run, with the load average of the machine (medians over designs of
+the best of three runs, feasible and infeasible designs apart; every worker is started before
+timing):
   * per mode, over the paper's gains and N seeded random designs (k1, k3, c varied), three
     arrangements of the same SMT decision (encoding + z3 + cvc5 where infeasible), run in turn on
     each design:
@@ -41,14 +42,19 @@ from stabcheck.search import reduction, smt
 from stabcheck.search.certify import certify
 
 BUDGET = 0.1   # seconds per design: issue 17's target
+REPEAT = 3     # best of 3 per design and arrangement (the machine may be shared: the best is the cost)
 
 
-def timed(fn, repeat: int = 1) -> tuple[float, object]:
-    best, out = float("inf"), None
-    for _ in range(repeat):
+def timed(fn, repeat: int = 1, within: float = 0.0) -> tuple[float, object]:
+    """The best of ``repeat`` runs (fewer once ``within`` seconds are spent: a slow design runs once)."""
+    best, out, spent = float("inf"), None, 0.0
+    for i in range(repeat):
+        if i and spent > within:
+            break
         t0 = time.perf_counter()
         out = fn()
-        best = min(best, time.perf_counter() - t0)
+        took = time.perf_counter() - t0
+        best, spent = min(best, took), spent + took
     return best, out
 
 
@@ -114,7 +120,7 @@ def main() -> None:
             for name in names:
                 fn = arrangements[name]
                 t, decision = timed(lambda fn=fn, instance=instance, cset=cset, plant=plant, gains=gains:
-                                    fn(instance, cset, plant, gains))
+                                    fn(instance, cset, plant, gains), repeat=REPEAT, within=1.0)
                 row[name] = t
                 verdicts.add(decision.verdict)
             total += 1

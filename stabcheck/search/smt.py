@@ -33,7 +33,15 @@ answer, the divided form.
 
 cvc5 runs in a worker process: its time limit is not always honoured inside
 the coverings procedure, so the worker is killed at the deadline and the
-answer is ``timeout``.
+answer is ``timeout``.  The schedule (:func:`decide`): the cases go to a pool
+of ``CVC5_WORKERS`` workers side by side, and cvc5 starts beside z3 (before
+it where an exact elimination has said infeasible, after z3's first unsat case
+otherwise); the answers are read in case order and cut at the first that is
+not unsat, so the verdict and the statuses are those of the serial loop
+(``parallel=False``).  Each worker builds a fresh solver for its next job
+while it waits (cvc5's start-up, about 10 ms, then falls between jobs); a
+solver is never reused, because a reused one (push/pop, or resetAssertions)
+answers ``unknown`` on this paper's sets where a fresh one answers unsat.
 """
 
 from __future__ import annotations
