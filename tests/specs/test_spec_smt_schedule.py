@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from stabcheck.model.params import PAPER_GAINS, PAPER_PLANT
-from stabcheck.model.spec import builtin_spec, load_spec
+from stabcheck.model.spec import builtin_spec, load_spec, parse_spec
 from stabcheck.search import smt
 
 SPEC = load_spec(builtin_spec("paper"))
@@ -156,3 +156,71 @@ def test_prepared_and_cold_workers_never_contradict(pool: smt.Cvc5Pool, cold: sm
             values = tuple(warm_model[n] for n in encoding.names)
             assert all((con.poly.evaluate(values) > 0) if con.strict else (con.poly.evaluate(values) >= 0)
                        for con in case.constraints)
+
+
+BEYOND = load_spec(builtin_spec("beyond43"))
+#: denominators that are not monomials, outside and inside the abs/max cases
+DENOMINATORS = parse_spec('''
+[spec]
+name = "denominators"
+title = "non-monomial denominators beside abs and max"
+source = "written for this test"
+default_mode = "only"
+default_preset = "one"
+
+[parameters]
+k1 = { domain = "positive", doc = "a gain" }
+k3 = { domain = "positive", doc = "a gain" }
+c = { domain = "nonnegative", doc = "a damping" }
+s = { domain = "positive", doc = "a length" }
+
+[presets.one]
+k1 = "1"
+k3 = "1"
+c = "1"
+s = "1"
+
+[unknowns]
+a = { doc = "a weight" }
+e = { upper = "2", doc = "a weight" }
+
+[[conditions]]
+name = "(A)"
+equation = "(1)"
+expr = "k1/(a + e) - abs(e*k3 - 1)/(1 + a) + c/(s + e^2) > 0"
+source = "k1/(a + e) - |e k3 - 1|/(1 + a) + c/(s + e^2) > 0"
+
+[[conditions]]
+name = "(B)"
+equation = "(2)"
+expr = "max(a, s) - e/(a + 1) + k3/(a + e) >= 1/2"
+source = "max(a, s) - e/(a + 1) + k3/(a + e) >= 1/2"
+
+[modes.only]
+summary = "the only mode"
+''', "denominators.toml")
+
+
+@settings(max_examples=20, deadline=None)
+@given(k1=gain, k3=gain, c=st.fractions(min_value=0, max_value=3, max_denominator=10),
+       s=st.fractions(min_value=Fraction(1, 10), max_value=3, max_denominator=10),
+       spec=st.sampled_from([SPEC, BEYOND, DENOMINATORS]), divide=st.booleans(), data=st.data())
+def test_sharing_the_choice_free_parts_between_cases_changes_no_constraint(
+        k1: Fraction, k3: Fraction, c: Fraction, s: Fraction, spec, divide: bool, data) -> None:
+    """The encoder converts the parts of a condition outside every abs/max/min once for all cases; the
+    cases are constraint for constraint those of a conversion from scratch in each case."""
+    mode = data.draw(st.sampled_from(sorted(spec.modes)))
+    params = PAPER_PARAMS if spec is not DENOMINATORS else {}
+    inst = spec.mode(mode).instantiate({**params, "k1": k1, "k3": k3, "c": c, "s": s})
+    shared = smt.encode(inst, divide_monomials=divide)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(smt, "_choice_free", lambda expressions: {})
+        scratch = smt.encode(inst, divide_monomials=divide)
+    assert len(shared.cases) == len(scratch.cases) >= 1
+    if spec is DENOMINATORS:   # the non-monomial denominators are asserted in every case
+        assert all(sum(x.tag is None and len(x.poly.terms) > 1 and "denominator" in x.what
+                       for x in case.constraints) >= 2 for case in shared.cases)
+    for a, b in zip(shared.cases, scratch.cases, strict=True):
+        assert a.description == b.description
+        assert [(x.poly.key(), x.strict, x.tag) for x in a.constraints] == \
+            [(y.poly.key(), y.strict, y.tag) for y in b.constraints]
