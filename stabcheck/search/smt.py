@@ -641,10 +641,6 @@ class Cvc5Worker:
         return self._proc.stdout.fileno()
 
     @property
-    def busy(self) -> bool:
-        return self._deadline is not None
-
-    @property
     def deadline(self) -> float:
         return float("inf") if self._deadline is None else self._deadline
 
@@ -723,10 +719,6 @@ class _Synchronous:
 
     def fileno(self) -> int | None:
         return None
-
-    @property
-    def busy(self) -> bool:
-        return self._job is not None
 
     @property
     def deadline(self) -> float:
