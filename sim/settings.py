@@ -20,6 +20,7 @@ result (:attr:`sim.trajectory.Trajectory.settings`):
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -63,13 +64,20 @@ class SimSettings:
             raise SimulationError(f"{name}.loop = {self.loop!r}: choose one of {', '.join(self.allowed_loops)}")
         for field in ("t_end", "dt", "dz"):
             value = getattr(self, field)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            if not (isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+                    and float(value) > 0):
                 raise SimulationError(f"{name}.{field} = {value!r} must be a positive number")
-        if isinstance(self.store_every, bool) or int(self.store_every) != self.store_every or self.store_every < 1:
+            object.__setattr__(self, field, float(value))
+        every = self.store_every
+        if (isinstance(every, bool) or not isinstance(every, numbers.Real) or not math.isfinite(every)
+                or int(every) != every or every < 1):
             raise SimulationError(f"{name}.store_every = {self.store_every!r} must be a positive integer")
         object.__setattr__(self, "store_every", int(self.store_every))
-        if self.omega_x is not None and not (math.isfinite(self.omega_x) and self.omega_x > 0):
-            raise SimulationError(f"{name}.omega_x = {self.omega_x!r} must be a positive number (25)")
+        wx = self.omega_x
+        if wx is not None:
+            if not (isinstance(wx, numbers.Real) and not isinstance(wx, bool) and math.isfinite(wx) and wx > 0):
+                raise SimulationError(f"{name}.omega_x = {wx!r} must be a positive number (25)")
+            object.__setattr__(self, "omega_x", float(wx))
         if self.pddot_estimate not in PADDOT_ESTIMATES:
             raise SimulationError(f"{name}.pddot_estimate = {self.pddot_estimate!r}: choose one of "
                                   f"{', '.join(PADDOT_ESTIMATES)}")

@@ -80,3 +80,19 @@ def test_a_refinement_level_keeps_the_stored_instants(dt: float, dz: float, ever
     assert fine.dt == dt / 2 ** k and fine.dz == dz / 2 ** k and fine.store_every == every * 2 ** k
     assert fine.spacing == pytest.approx(base.spacing, rel=1e-15)
     assert fine.level(0) == fine and base.refined() == base.level(1)
+
+
+@settings(max_examples=30, deadline=None)
+@given(value=st.one_of(st.text(max_size=3), st.booleans(), st.none(), st.floats(max_value=0.0),
+                       st.just(math.inf), st.just(math.nan)))
+def test_any_non_positive_or_non_number_step_is_refused(value: object) -> None:
+    """dt, dz and t_end accept positive finite numbers only (numpy's too), never text, booleans or None."""
+    for field in ("dt", "dz", "t_end"):
+        with pytest.raises(SimulationError, match=rf"SimSettings\.{field} = "):
+            SimSettings(**{field: value})
+
+
+def test_numpy_numbers_are_accepted_and_stored_as_python_numbers() -> None:
+    chosen = SimSettings(dt=np.float64(5e-5), store_every=np.int64(4), omega_x=np.float32(0.5))
+    assert type(chosen.dt) is float and type(chosen.store_every) is int and type(chosen.omega_x) is float
+    assert chosen == SimSettings(dt=5e-5, store_every=4, omega_x=0.5)
